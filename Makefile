@@ -1,0 +1,29 @@
+# Two commands for a fresh machine: `make run` and `make test`. Each builds .venv from this
+# project's own files first (Python 3.11, the ROS 2 Jazzy wheels from PyPI, numpy, ...).
+PYTHON ?= python3.11
+VENV ?= .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed-stamp
+RUN_OUT ?= out/paper-b-swarm-$(shell date +%Y%m%d-%H%M%S)
+
+.PHONY: venv run test bench clean
+
+$(STAMP): setup.py setup.cfg package.xml
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -e '.[ros,test]'
+	touch $(STAMP)
+
+venv: $(STAMP)
+
+run: $(STAMP)
+	$(VENV)/bin/swarm-nf train --scenario paper-b-swarm --runs 2 --episodes 150 --out $(RUN_OUT)
+
+test: $(STAMP)
+	$(PY) -m pytest -q tests
+
+bench: $(STAMP)
+	$(PY) benchmarks/bench_core.py
+
+clean:
+	rm -rf $(VENV) build *.egg-info

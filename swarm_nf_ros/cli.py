@@ -1,0 +1,148 @@
+"""``swarm-nf``: train headless, list scenarios.
+
+Every command is a plain function returning an exit code; bad input prints one ``ERROR:`` line
+and returns 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from swarm_nf_ros.config import ScenarioConfig, apply_overrides, load_yaml, parse_override
+from swarm_nf_ros.errors import SwarmNfError
+from swarm_nf_ros.scenarios import SCENARIOS, get_scenario
+
+__all__ = ["load_scenario", "main"]
+
+EXIT_BAD_INPUT = 2
+
+
+def _error(message: str) -> int:
+    print(f"ERROR: {message}", file=sys.stderr)
+    return EXIT_BAD_INPUT
+
+
+def load_scenario(
+    scenario: str | None, config: str | None, overrides: Sequence[str] = ()
+) -> ScenarioConfig:
+    """A preset or a YAML file, with ``section.key=value`` overrides applied."""
+    base = load_yaml(config) if config else get_scenario(scenario or "paper-b-swarm")
+    if not overrides:
+        return base
+    return apply_overrides(base, [parse_override(o) for o in overrides])
+
+
+def _add_scenario_args(p: argparse.ArgumentParser) -> None:
+    src = p.add_mutually_exclusive_group()
+    src.add_argument("--scenario", metavar="NAME", help="a preset (see `swarm-nf scenarios`)")
+    src.add_argument("--config", metavar="FILE.yaml", help="a scenario file")
+    p.add_argument("--episodes", type=int, metavar="E", help="episodes per run")
+    p.add_argument("--seed", type=int, metavar="S", help="seed of run 0 (run r uses S + r)")
+    p.add_argument(
+        "--set", action="append", default=[], metavar="KEY=VALUE",
+        help="override one field, e.g. learner.gamma=0.99 (repeatable)",
+    )
+
+
+def _experiment_overrides(args: argparse.Namespace, **extra: Any) -> list[str]:
+    out = list(args.set)
+    fields = {"episodes": args.episodes, "seed": args.seed, **extra}
+    out += [f"experiment.{k}={v}" for k, v in fields.items() if v is not None]
+    return out
+
+
+def _writable_dir(path: Path) -> None:
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        probe = path / ".write-test"
+        probe.write_text("")
+        probe.unlink()
+    except OSError as exc:
+        raise SwarmNfError(f"{path}: output folder is not writable ({exc.strerror or exc})") from None
+
+
+def cmd_train(args: argparse.Namespace) -> int:
+    from swarm_nf_ros.train import train
+
+    scenario = load_scenario(
+        args.scenario, args.config, _experiment_overrides(args, runs=args.runs)
+    )
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    out = Path(args.out) if args.out else Path("out") / f"{scenario.name}-{stamp}"
+    if (out / "results.json").exists():
+        raise SwarmNfError(f"{out / 'results.json'} exists already, not overwriting")
+    _writable_dir(out)
+    exp = scenario.experiment
+    print(
+        f"{scenario.name}: {exp.runs} run(s) x {exp.episodes} episodes, seed {exp.seed}, "
+        f"{scenario.world.n_agents} agent(s), swarm rewards {'on' if scenario.rewards.swarm else 'off'}"
+    )
+    results = train(scenario, out, args.workers, progress=not args.quiet)
+    summary = results["summary"]
+    print(f"wrote {out / 'results.json'} ({results['wall_s']:.1f} s)")
+    if not args.no_plots:
+        from swarm_nf_ros.plots import write_figures
+
+        for path in write_figures(results, out):
+            print(f"wrote {path}")
+    arrivals = summary["greedy_last_arrival"]
+    print(
+        f"greedy last arrival per run: {arrivals} (shortest {max(summary['shortest_steps'])}); "
+        f"first trial with mean < 100: {summary['first_episode_mean_below_100']}; "
+        f"capped episodes: {summary['capped_episodes']}"
+    )
+    if summary["mean_greedy_in_band"] is not None:
+        print(f"greedy in-band fraction (mean over runs): {summary['mean_greedy_in_band']}")
+    return 0
+
+
+def cmd_scenarios(_args: argparse.Namespace) -> int:
+    width = max(len(n) for n in SCENARIOS)
+    for name, s in SCENARIOS.items():
+        print(f"{name:<{width}}  {s.description}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="swarm-nf",
+        description="Neuro-fuzzy actor-critic swarm learning (Kuremoto et al.) on ROS 2.",
+    )
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    p = sub.add_parser("train", help="train headless: R runs of E episodes, results and PNGs")
+    _add_scenario_args(p)
+    p.add_argument("--runs", type=int, metavar="R", help="independent runs (default 10)")
+    p.add_argument("--out", metavar="DIR", help="output folder (default out/<scenario>-<time>)")
+    p.add_argument("--workers", type=int, metavar="W", help="processes (default: all cores)")
+    p.add_argument("--no-plots", action="store_true", help="write results.json only")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_train)
+
+    p = sub.add_parser("scenarios", help="list the presets")
+    p.set_defaults(func=cmd_scenarios)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # argparse already printed its one-line error or the help
+        return int(exc.code or 0)
+    try:
+        return int(args.func(args))
+    except SwarmNfError as exc:
+        return _error(str(exc))
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,402 @@
+"""Frozen, validated configuration: one dataclass per concern.
+
+A scenario bundles a :class:`LearnerConfig` (Eq. 1-12 and Table I), a :class:`WorldConfig`
+(arena, starts, goals, step cap), a :class:`RewardConfig` (rewards and Eq. 13-15) and an
+:class:`ExperimentConfig` (runs, episodes, seed). Every field is checked when the object is built,
+so a bad value fails at load time with a message naming the field, never later in a run.
+
+YAML files have one mapping per concern, and may name a preset to start from::
+
+    scenario: paper-b-swarm        # optional: start from this preset
+    name: my-experiment
+    learner: {gamma: 0.99}
+    world:
+      starts: [[1, 4], [3, 1]]
+      goals: [{x: [31, 36], y: [31, 36]}]
+    rewards: {swarm: true}
+    experiment: {runs: 4, episodes: 500}
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import types
+import typing
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal, TypeVar, Union, get_args, get_origin, get_type_hints
+
+import yaml
+
+from swarm_nf_ros.errors import ConfigError
+
+__all__ = [
+    "ExperimentConfig",
+    "LearnerConfig",
+    "Rect",
+    "RewardConfig",
+    "ScenarioConfig",
+    "WorldConfig",
+    "apply_overrides",
+    "from_mapping",
+    "load_yaml",
+    "parse_override",
+    "to_mapping",
+]
+
+ActorNormalization = Literal["firing", "weights"]
+
+
+def _require(condition: bool, name: str, message: str, value: object) -> None:
+    if not condition:
+        raise ConfigError(f"{name}: {message}, got {value!r}")
+
+
+def _finite(name: str, value: float) -> None:
+    _require(math.isfinite(value), name, "must be a finite number", value)
+
+
+@dataclass(frozen=True)
+class LearnerConfig:
+    """Each agent's fuzzy net and actor-critic (Table I)."""
+
+    sigma: float = 0.1
+    """Standard deviation of every Gaussian membership function, Eq. 1 (fixed, not learned)."""
+    threshold: float = 0.4
+    """F of Eq. 3: a new membership function is made when max_s B_{i,s}(x_i) < F."""
+    v_init: float = 1.0
+    """Initial critic weight v_k of a new rule."""
+    w_init: float = 0.25
+    """Initial actor weight w_kj of a new rule, for every action j."""
+    beta_v: float = 0.3
+    """Critic learning rate, Eq. 11."""
+    beta_w: float = 0.3
+    """Actor learning rate, Eq. 12."""
+    gamma: float = 0.9
+    """Discount of the TD error, Eq. 10."""
+    temperature: float = 0.1
+    """T of the Boltzmann policy, Eq. 6."""
+    n_actions: int = 4
+    """m: the number of discrete actions (up, down, left, right)."""
+    actor_normalization: ActorNormalization = "firing"
+    """Denominator of Eq. 5: ``firing`` divides by sum_k phi_k (as Eq. 4 does), ``weights``
+    by sum_k w_kj as printed. See the README, "Departures from the paper"."""
+
+    def __post_init__(self) -> None:
+        for name in ("sigma", "threshold", "v_init", "w_init", "beta_v", "beta_w", "gamma"):
+            _finite(name, getattr(self, name))
+        _require(self.sigma > 0, "sigma", "must be > 0", self.sigma)
+        _require(0 < self.threshold < 1, "threshold", "must be in (0, 1)", self.threshold)
+        _require(self.beta_v >= 0, "beta_v", "must be >= 0", self.beta_v)
+        _require(self.beta_w >= 0, "beta_w", "must be >= 0", self.beta_w)
+        _require(0 <= self.gamma <= 1, "gamma", "must be in [0, 1]", self.gamma)
+        _require(
+            math.isfinite(self.temperature) and self.temperature > 0,
+            "temperature",
+            "must be a finite number > 0",
+            self.temperature,
+        )
+        _require(self.n_actions == 4, "n_actions", "must be 4 in the grid world", self.n_actions)
+        _require(
+            self.actor_normalization in get_args(ActorNormalization),
+            "actor_normalization",
+            f"must be one of {list(get_args(ActorNormalization))}",
+            self.actor_normalization,
+        )
+
+
+@dataclass(frozen=True)
+class Rect:
+    """An axis-aligned rectangle of cells, bounds inclusive."""
+
+    x: tuple[float, float]
+    y: tuple[float, float]
+
+    def __post_init__(self) -> None:
+        for axis in ("x", "y"):
+            lo, hi = getattr(self, axis)
+            _finite(axis, lo)
+            _finite(axis, hi)
+            _require(lo <= hi, axis, "must be [min, max] with min <= max", [lo, hi])
+
+    def contains(self, px: float, py: float) -> bool:
+        return self.x[0] <= px <= self.x[1] and self.y[0] <= py <= self.y[1]
+
+
+@dataclass(frozen=True)
+class WorldConfig:
+    """The arena (Section 3.1): cells 1..width by 1..height, walls on four sides."""
+
+    width: int = 36
+    height: int = 36
+    starts: tuple[tuple[float, float], ...] = ((1.0, 1.0),)
+    """One start cell per agent; the number of starts is the number of agents."""
+    goals: tuple[Rect, ...] = (Rect(x=(36.0, 36.0), y=(36.0, 36.0)),)
+    """Goal areas; an agent arrives when its cell lies in any of them."""
+    max_steps: int = 10_000
+    """Episode cap: an episode not finished after this many steps is cut and counted as capped."""
+
+    def __post_init__(self) -> None:
+        _require(self.width >= 2, "width", "must be an integer >= 2", self.width)
+        _require(self.height >= 2, "height", "must be an integer >= 2", self.height)
+        _require(len(self.starts) >= 1, "starts", "must name at least one agent", self.starts)
+        _require(len(self.goals) >= 1, "goals", "must name at least one goal area", self.goals)
+        _require(self.max_steps >= 1, "max_steps", "must be >= 1", self.max_steps)
+        seen: set[tuple[float, float]] = set()
+        for i, (x, y) in enumerate(self.starts):
+            where = f"starts[{i}]"
+            _require(
+                float(x).is_integer() and float(y).is_integer(),
+                where,
+                "must be whole cell coordinates",
+                [x, y],
+            )
+            _require(
+                1 <= x <= self.width and 1 <= y <= self.height,
+                where,
+                f"must lie inside the arena 1..{self.width} x 1..{self.height}",
+                [x, y],
+            )
+            _require((x, y) not in seen, where, "must differ from the other starts", [x, y])
+            _require(
+                not any(g.contains(x, y) for g in self.goals), where, "lies in a goal area", [x, y]
+            )
+            seen.add((x, y))
+
+    @property
+    def n_agents(self) -> int:
+        return len(self.starts)
+
+
+@dataclass(frozen=True)
+class RewardConfig:
+    """Rewards of Table I; the swarm terms are Eq. 13-15."""
+
+    goal: float = 100.0
+    """r_goal, given on the step an agent enters a goal area."""
+    crash: float = -1.0
+    """r_o, given to an agent whose move hit a wall or another agent (it stays where it was)."""
+    swarm: bool = False
+    """Add the swarm term of Eq. 15 (swarm learning); off is individual learning."""
+    r_swarm: float = 1.0
+    """Added when min_dis <= D <= max_dis, Eq. 14."""
+    r_a_swarm: float = -1.0
+    """Added otherwise."""
+    min_dis: float = 1.5
+    max_dis: float = 3.0
+
+    def __post_init__(self) -> None:
+        for name in ("goal", "crash", "r_swarm", "r_a_swarm", "min_dis", "max_dis"):
+            _finite(name, getattr(self, name))
+        _require(self.min_dis >= 0, "min_dis", "must be >= 0", self.min_dis)
+        _require(
+            self.max_dis >= self.min_dis, "max_dis", "must be >= min_dis", self.max_dis
+        )
+
+
+@dataclass(frozen=True)
+class ExperimentConfig:
+    """How many runs of how many episodes, and from which seed."""
+
+    runs: int = 10
+    """Independent runs (the paper averages 10)."""
+    episodes: int = 2000
+    """Episodes (the paper's trials) per run."""
+    seed: int = 0
+    """Seed of run 0; run r uses seed + r, and every RNG of a run is spawned from its seed."""
+    learning: bool = True
+    """False evaluates loaded learners without changing them."""
+    greedy: bool = False
+    """Select actions by argmax instead of Eq. 6 during the episodes (evaluation)."""
+    route_episodes: tuple[int, ...] = (1, 300)
+    """Episodes (1-based) whose routes are recorded and drawn; the last is always added."""
+    pretrain: str | None = None
+    """A scenario whose trained learners this one starts from (paper-d starts from
+    paper-b-swarm); it is trained first, with the same runs and seeds, into ``pretrain/``."""
+    pretrain_episodes: int | None = None
+    """Episodes of the pretraining; default: the pretrain scenario's own."""
+    init_from: str | None = None
+    """A folder of saved learners (``run_<r>/agent_<i>.npz``, as ``train --out`` writes under
+    ``learners/``) to start from instead of fresh ones or a pretraining."""
+
+    def __post_init__(self) -> None:
+        _require(self.runs >= 1, "runs", "must be >= 1", self.runs)
+        _require(self.episodes >= 1, "episodes", "must be >= 1", self.episodes)
+        _require(self.seed >= 0, "seed", "must be >= 0", self.seed)
+        if self.pretrain_episodes is not None:
+            _require(
+                self.pretrain_episodes >= 1, "pretrain_episodes", "must be >= 1",
+                self.pretrain_episodes,
+            )
+        for e in self.route_episodes:
+            _require(e >= 1, "route_episodes", "must hold episode numbers >= 1", e)
+
+
+@dataclass(frozen=True)
+class ScenarioConfig:
+    """A whole experiment: what the headless runner and the ROS nodes both read."""
+
+    name: str
+    description: str = ""
+    learner: LearnerConfig = field(default_factory=LearnerConfig)
+    world: WorldConfig = field(default_factory=WorldConfig)
+    rewards: RewardConfig = field(default_factory=RewardConfig)
+    experiment: ExperimentConfig = field(default_factory=ExperimentConfig)
+
+    def __post_init__(self) -> None:
+        _require(bool(self.name.strip()), "name", "must not be empty", self.name)
+        if self.rewards.swarm and self.world.n_agents < 2:
+            raise ConfigError("rewards.swarm: swarm rewards need at least two agents in starts")
+
+
+# --- mapping <-> dataclass ----------------------------------------------------------------
+
+T = TypeVar("T")
+
+
+def to_mapping(obj: Any) -> Any:
+    """A dataclass as plain YAML/JSON data (tuples become lists)."""
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        return {f.name: to_mapping(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
+    if isinstance(obj, tuple | list):
+        return [to_mapping(v) for v in obj]
+    return obj
+
+
+def _type_name(tp: Any) -> str:
+    return getattr(tp, "__name__", None) or str(tp).replace("typing.", "")
+
+
+def _coerce(tp: Any, value: Any, where: str) -> Any:
+    origin = get_origin(tp)
+    if origin is Literal:
+        if value not in get_args(tp):
+            raise ConfigError(f"{where}: must be one of {list(get_args(tp))}, got {value!r}")
+        return value
+    if origin in (Union, types.UnionType):
+        args = get_args(tp)
+        if value is None and type(None) in args:
+            return None
+        (inner,) = [a for a in args if a is not type(None)]
+        return _coerce(inner, value, where)
+    if origin is tuple:
+        args = get_args(tp)
+        if isinstance(value, str) or not isinstance(value, Sequence):
+            raise ConfigError(f"{where}: must be a list, got {value!r}")
+        if len(args) == 2 and args[1] is Ellipsis:
+            return tuple(_coerce(args[0], v, f"{where}[{i}]") for i, v in enumerate(value))
+        if len(value) != len(args):
+            raise ConfigError(f"{where}: must be a list of {len(args)} values, got {value!r}")
+        return tuple(_coerce(a, v, f"{where}[{i}]") for i, (a, v) in enumerate(zip(args, value)))
+    if dataclasses.is_dataclass(tp):
+        return from_mapping(typing.cast(type[Any], tp), value, where)
+    if tp is bool:
+        if not isinstance(value, bool):
+            raise ConfigError(f"{where}: must be true or false, got {value!r}")
+        return value
+    if tp is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(f"{where}: must be an integer, got {value!r}")
+        return value
+    if tp is float:
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise ConfigError(f"{where}: must be a number, got {value!r}")
+        return float(value)
+    if tp is str:
+        if not isinstance(value, str):
+            raise ConfigError(f"{where}: must be a string, got {value!r}")
+        return value
+    raise ConfigError(f"{where}: unsupported type {_type_name(tp)}")  # pragma: no cover
+
+
+def from_mapping(cls: type[T], data: Any, where: str = "") -> T:
+    """Build dataclass ``cls`` from ``data``, naming ``where`` in every error."""
+    prefix = f"{where}." if where else ""
+    if not isinstance(data, Mapping):
+        raise ConfigError(f"{where or cls.__name__}: must be a mapping, got {data!r}")
+    hints = get_type_hints(cls)
+    names = {f.name for f in dataclasses.fields(typing.cast(Any, cls))}
+    unknown = sorted(str(k) for k in data if k not in names)
+    if unknown:
+        raise ConfigError(f"{prefix}{unknown[0]}: unknown key (known: {', '.join(sorted(names))})")
+    kwargs = {k: _coerce(hints[k], v, f"{prefix}{k}") for k, v in data.items()}
+    try:
+        return cls(**kwargs)
+    except ConfigError as exc:
+        raise ConfigError(f"{prefix}{exc}") from None
+    except TypeError as exc:
+        raise ConfigError(f"{where or cls.__name__}: {exc}") from None
+
+
+def _merge(base: dict[str, Any], update: Mapping[str, Any]) -> dict[str, Any]:
+    out = dict(base)
+    for key, value in update.items():
+        if isinstance(value, Mapping) and isinstance(out.get(key), dict):
+            out[key] = _merge(out[key], value)
+        else:
+            out[key] = value
+    return out
+
+
+def parse_override(text: str) -> dict[str, Any]:
+    """``learner.gamma=0.99`` as the nested mapping ``{"learner": {"gamma": 0.99}}``."""
+    key, sep, raw = text.partition("=")
+    if not sep or not key.strip():
+        raise ConfigError(f"override {text!r}: must look like section.key=value")
+    try:
+        value = yaml.safe_load(raw)
+    except yaml.YAMLError:
+        raise ConfigError(f"override {text!r}: value is not valid YAML") from None
+    nested: dict[str, Any] = {}
+    cursor = nested
+    parts = key.strip().split(".")
+    for part in parts[:-1]:
+        cursor = cursor.setdefault(part, {})
+    cursor[parts[-1]] = value
+    return nested
+
+
+def apply_overrides(
+    scenario: ScenarioConfig, overrides: Sequence[Mapping[str, Any]]
+) -> ScenarioConfig:
+    """A new scenario with nested mappings merged over it and every field validated again."""
+    data: dict[str, Any] = to_mapping(scenario)
+    for update in overrides:
+        data = _merge(data, update)
+    return from_mapping(ScenarioConfig, data)
+
+
+def load_yaml(path: str | Path) -> ScenarioConfig:
+    """A scenario from a YAML file; ``scenario:`` names a preset to start from."""
+    from swarm_nf_ros.scenarios import get_scenario  # scenarios imports this module
+
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read ({exc.strerror or exc})") from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        at = f" at line {mark.line + 1}" if mark is not None else ""
+        raise ConfigError(f"{path}: not valid YAML{at}") from None
+    if data is None:
+        raise ConfigError(f"{path}: file is empty")
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path}: must be a mapping of sections, got {type(data).__name__}")
+    data = dict(data)
+    try:
+        base_name = data.pop("scenario", None)
+        if base_name is not None:
+            if not isinstance(base_name, str):
+                raise ConfigError(f"scenario: must be a preset name, got {base_name!r}")
+            base = get_scenario(base_name)
+            data.setdefault("name", path.stem)
+            return apply_overrides(base, [data])
+        data.setdefault("name", path.stem)
+        return from_mapping(ScenarioConfig, data)
+    except ConfigError as exc:
+        raise type(exc)(f"{path}: {exc}") from None

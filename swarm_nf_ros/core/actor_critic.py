@@ -1,0 +1,286 @@
+"""The actor-critic on top of the fuzzy net (Section 2.2, Eq. 4-6 and 10-12).
+
+One :class:`FuzzyActorCritic` is one agent's whole internal model. Its life in an episode::
+
+    learner.reset(x0)                  # observe the start (Step 1-3)
+    while not done:
+        a = learner.act()              # Eq. 5, 6 (Step 4-5)
+        r, x, done = world.step(a)
+        learner.update(r, x, done)     # Eq. 10-12 (Step 6-7)
+
+The headless runner and the ROS agent node both drive it exactly so, which is what makes their
+runs identical for the same seed.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+import zipfile
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from swarm_nf_ros.config import LearnerConfig, from_mapping, to_mapping
+from swarm_nf_ros.core.fuzzy import Activation, FuzzyNet
+from swarm_nf_ros.errors import CheckpointError, ConfigError
+
+__all__ = ["FORMAT", "VERSION", "FuzzyActorCritic"]
+
+FORMAT = "swarm_nf_ros.learner"
+VERSION = 1
+_STRUCTURAL = ("sigma", "threshold", "n_actions")
+
+
+class FuzzyActorCritic:
+    """A fuzzy net with a critic V (Eq. 4) and an actor A_j (Eq. 5) learning by TD error."""
+
+    def __init__(
+        self,
+        config: LearnerConfig,
+        n_inputs: int = 2,
+        rng: np.random.Generator | None = None,
+    ) -> None:
+        self.config = config
+        self.net = FuzzyNet(n_inputs, config.sigma, config.threshold)
+        self.rng = rng if rng is not None else np.random.default_rng()
+        self.learning = True
+        """False freezes v and w; the net still grows so that new inputs can be classified."""
+        self.v: list[float] = []
+        """Critic weights v_k, one per rule."""
+        self.w: list[list[float]] = []
+        """Actor weights w_kj, one row of m per rule."""
+        self._w_sums = [0.0] * config.n_actions
+        """sum_k w_kj, kept up to date for ``actor_normalization: weights``."""
+        self._x: tuple[float, ...] | None = None
+        self._act: Activation | None = None
+        self._action: int | None = None
+        self.last_td = 0.0
+        """The TD error of the latest update (Eq. 10)."""
+        self.last_value = 0.0
+        """V(x(t)) used by the latest update (Eq. 4)."""
+
+    # --- network structure -----------------------------------------------------------------
+
+    def _observe(self, x: tuple[float, ...]) -> tuple[Activation, bool]:
+        """Step 2-3: grow the net for ``x`` (Eq. 3), weights of new rules from Table I."""
+        act, created = self.net.observe(x)
+        if created:
+            cfg = self.config
+            self.v.extend([cfg.v_init] * created)
+            self.w.extend([[cfg.w_init] * cfg.n_actions for _ in range(created)])
+            for j in range(cfg.n_actions):
+                self._w_sums[j] += cfg.w_init * created
+        return act, created > 0
+
+    # --- Eq. 4-6 ---------------------------------------------------------------------------
+
+    def value(self, act: Activation) -> float:
+        """Eq. 4: V(x) = sum_k v_k phi_k / sum_k phi_k."""
+        v = self.v
+        total = 0.0
+        for k, p in zip(act.rules, act.phi):
+            total += v[k] * p
+        return total / act.phi_sum
+
+    def action_values(self, act: Activation) -> list[float]:
+        """Eq. 5: A_j(x) = sum_k w_kj phi_k / (sum_k phi_k  or, as printed, sum_k w_kj)."""
+        m = self.config.n_actions
+        w = self.w
+        num = [0.0] * m
+        for k, p in zip(act.rules, act.phi):
+            row = w[k]
+            for j in range(m):
+                num[j] += row[j] * p
+        if self.config.actor_normalization == "firing":
+            return [n / act.phi_sum for n in num]
+        # As printed: sum over every rule. Eq. 5 is undefined where that sum is 0.
+        return [n / s if s != 0.0 else 0.0 for n, s in zip(num, self._w_sums)]
+
+    def probabilities(self, values: Sequence[float]) -> list[float]:
+        """Eq. 6: the Boltzmann distribution over actions at temperature T."""
+        top = max(values)
+        t = self.config.temperature
+        e = [math.exp((a - top) / t) for a in values]
+        z = sum(e)
+        return [x / z for x in e]
+
+    # --- an episode ------------------------------------------------------------------------
+
+    def reset(self, x: Sequence[float]) -> None:
+        """Observe the first state of an episode (Step 1-3)."""
+        self._x = tuple(float(c) for c in x)
+        self._act = self._observe(self._x)[0]
+        self._action = None
+
+    def act(self, greedy: bool = False) -> int:
+        """Step 4-5: choose an action in the current state, by Eq. 6 or by argmax."""
+        if self._act is None:
+            raise RuntimeError("act() before reset(): the learner has no current state")
+        values = self.action_values(self._act)
+        if greedy:
+            action = values.index(max(values))
+        else:
+            # Eq. 6 by inverse CDF on one uniform draw, unnormalised to save a division.
+            top = max(values)
+            t = self.config.temperature
+            e = [math.exp((a - top) / t) for a in values]
+            u = self.rng.random() * sum(e)
+            action = 0
+            acc = e[0]
+            last = len(e) - 1
+            while acc <= u and action < last:
+                action += 1
+                acc += e[action]
+        self._action = action
+        return action
+
+    def update(self, reward: float, x_next: Sequence[float], terminal: bool) -> float:
+        """Step 6-7: TD error of the last action (Eq. 10) and the weight updates (Eq. 11, 12).
+
+        ``terminal`` marks arrival at a goal: the episode ends for this agent, and the value of
+        what follows is 0. Returns the TD error.
+        """
+        if self._x is None or self._act is None or self._action is None:
+            raise RuntimeError("update() before act(): no action to learn from")
+        nxt = x_next if type(x_next) is tuple else tuple(map(float, x_next))
+        act_now = self._act
+        act_next, grew = self._observe(nxt)
+        if grew:
+            act_now = self.net.activation(self._x)  # new rules may fire for x(t) too
+        v_now = self.value(act_now)
+        v_next = 0.0 if terminal else self.value(act_next)
+        cfg = self.config
+        td = reward + cfg.gamma * v_next - v_now  # Eq. 10
+        if self.learning:
+            a = self._action
+            v, w = self.v, self.w
+            dv = cfg.beta_v * td
+            dw = cfg.beta_w * td
+            for k, p in zip(act_now.rules, act_now.phi):
+                v[k] += dv * p  # Eq. 11
+                w[k][a] += dw * p  # Eq. 12: only the action taken
+                self._w_sums[a] += dw * p
+        self.last_td = td
+        self.last_value = v_now
+        self._x = nxt
+        self._act = None if terminal else act_next
+        self._action = None
+        return td
+
+    # --- dense reference (tests and benchmarks) --------------------------------------------
+
+    def dense_value_and_actions(self, x: Sequence[float]) -> tuple[float, list[float]]:
+        """Eq. 4 and 5 summed over every rule, the naive O(K) way."""
+        phi = self.net.dense_activation(x)
+        v = np.asarray(self.v)
+        w = np.asarray(self.w).reshape(len(self.v), self.config.n_actions)
+        value = float(v @ phi / phi.sum())
+        num = w.T @ phi
+        if self.config.actor_normalization == "firing":
+            return value, list(num / phi.sum())
+        return value, list(num / w.sum(axis=0))
+
+    # --- persistence -----------------------------------------------------------------------
+
+    def state_arrays(self) -> dict[str, np.ndarray]:
+        """Everything that defines the learner, as arrays (the saved file's contents)."""
+        meta = {
+            "format": FORMAT,
+            "version": VERSION,
+            "config": to_mapping(self.config),
+            "n_inputs": self.net.n_inputs,
+            "rng": self.rng.bit_generator.state,
+            "rng_kind": type(self.rng.bit_generator).__name__,
+        }
+        arrays: dict[str, np.ndarray] = {
+            "meta": np.array(json.dumps(meta)),
+            "v": np.asarray(self.v, dtype=np.float64),
+            "w": np.asarray(self.w, dtype=np.float64).reshape(len(self.v), self.config.n_actions),
+            "w_sums": np.asarray(self._w_sums, dtype=np.float64),
+            "rule_mfs": np.asarray(self.net.rule_mfs, dtype=np.int64).reshape(
+                len(self.v), self.net.n_inputs
+            ),
+        }
+        for i, cs in enumerate(self.net.centres):
+            arrays[f"centres_{i}"] = np.asarray(cs, dtype=np.float64)
+        return arrays
+
+    def save(self, path: str | Path) -> Path:
+        """Write the learner to ``path`` (``.npz``) atomically: readers never see half a file."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+        try:
+            with os.fdopen(fd, "wb") as fh:
+                np.savez(fh, **self.state_arrays())  # type: ignore[arg-type]
+            os.replace(tmp, path)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
+        return path
+
+    @classmethod
+    def load(
+        cls,
+        path: str | Path,
+        config: LearnerConfig | None = None,
+        rng: np.random.Generator | None = None,
+    ) -> FuzzyActorCritic:
+        """Read a learner saved by :meth:`save`.
+
+        ``config`` replaces the saved hyperparameters (for instance the temperature of an
+        evaluation) but must agree on the net's structure; ``rng`` replaces the saved stream.
+        """
+        path = Path(path)
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                arrays = {k: data[k] for k in data.files}
+        except FileNotFoundError:
+            raise CheckpointError(f"{path}: no such learner file") from None
+        except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:
+            raise CheckpointError(f"{path}: not a readable learner file ({exc})") from None
+        try:
+            meta: dict[str, Any] = json.loads(str(arrays["meta"]))
+        except (KeyError, json.JSONDecodeError):
+            raise CheckpointError(f"{path}: not a learner file (no metadata)") from None
+        if meta.get("format") != FORMAT:
+            raise CheckpointError(f"{path}: not a learner file (format {meta.get('format')!r})")
+        if meta.get("version") != VERSION:
+            raise CheckpointError(
+                f"{path}: learner file version {meta.get('version')!r}, this code reads {VERSION}"
+            )
+        try:
+            saved = from_mapping(LearnerConfig, meta["config"], "config")
+        except ConfigError as exc:
+            raise CheckpointError(f"{path}: {exc}") from None
+        if config is not None:
+            for name in _STRUCTURAL:
+                if getattr(config, name) != getattr(saved, name):
+                    raise CheckpointError(
+                        f"{path}: saved with {name}={getattr(saved, name)!r}, "
+                        f"asked for {getattr(config, name)!r}"
+                    )
+        n_inputs = int(meta["n_inputs"])
+        if rng is None:
+            bit_gen = getattr(np.random, str(meta.get("rng_kind", "PCG64")))()
+            bit_gen.state = meta["rng"]
+            rng = np.random.Generator(bit_gen)
+        learner = cls(config if config is not None else saved, n_inputs, rng)
+        try:
+            centres = [arrays[f"centres_{i}"].tolist() for i in range(n_inputs)]
+            learner.net.restore(centres, arrays["rule_mfs"].tolist())
+            k = learner.net.n_rules
+            m = learner.config.n_actions
+            if arrays["v"].shape != (k,) or arrays["w"].shape != (k, m):
+                raise ValueError("weight arrays do not match the rule count")
+            learner.v = arrays["v"].tolist()
+            learner.w = arrays["w"].tolist()
+            learner._w_sums = arrays["w_sums"].tolist()
+        except (KeyError, ValueError) as exc:
+            raise CheckpointError(f"{path}: inconsistent learner file ({exc})") from None
+        return learner

@@ -1,0 +1,21 @@
+"""Domain errors. Every message names the file, field or value at fault."""
+
+from __future__ import annotations
+
+__all__ = ["CheckpointError", "ConfigError", "SwarmNfError", "UnknownScenarioError"]
+
+
+class SwarmNfError(Exception):
+    """Base class of every error this package raises on purpose."""
+
+
+class ConfigError(SwarmNfError):
+    """A configuration value, key or file is invalid."""
+
+
+class UnknownScenarioError(ConfigError):
+    """A scenario name that is not a preset."""
+
+
+class CheckpointError(SwarmNfError):
+    """A saved learner file is missing, corrupt or of another version."""

@@ -1,0 +1,341 @@
+"""The headless runner: R independent runs of E episodes, in parallel over the cores.
+
+A run is seeded by ``seed + r``; its world and each agent draw from streams spawned from that seed
+(:mod:`swarm_nf_ros.seeding`), so a run's results depend on its seed alone, never on the number
+of workers or on which process ran it.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import dataclasses
+import json
+import multiprocessing as mp
+import os
+import statistics
+import tempfile
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from swarm_nf_ros.config import ScenarioConfig, to_mapping
+from swarm_nf_ros.core.actor_critic import FuzzyActorCritic
+from swarm_nf_ros.errors import ConfigError
+from swarm_nf_ros.scenarios import get_scenario
+from swarm_nf_ros.seeding import agent_rng, run_seed
+from swarm_nf_ros.world.grid import GridWorld, Position
+
+__all__ = [
+    "EpisodeResult",
+    "learner_path",
+    "make_run",
+    "run_episode",
+    "summarize",
+    "train",
+    "train_run",
+    "write_results",
+]
+
+ProgressFn = Callable[[int], None]
+"""Called after every episode with its step count."""
+
+
+@dataclass
+class EpisodeResult:
+    steps: int
+    """Steps until every agent arrived, or the cap."""
+    capped: bool
+    arrivals: list[int | None]
+    """Per agent, the step on which it arrived (None if it did not)."""
+    together_steps: int
+    """Steps on which two or more agents were travelling."""
+    in_band_steps: int
+    """Of those, steps after which every travelling agent's nearest neighbour was in band."""
+    rewards: list[float]
+    """Per agent, the sum of its rewards."""
+    route: list[list[Position]] | None = None
+    """Per agent, its cells from the start to its last step (when recorded)."""
+
+    @property
+    def in_band_fraction(self) -> float | None:
+        return self.in_band_steps / self.together_steps if self.together_steps else None
+
+
+def make_run(
+    scenario: ScenarioConfig, seed: int
+) -> tuple[GridWorld, list[FuzzyActorCritic]]:
+    """The world and fresh learners of one run, each on its own stream of ``seed``."""
+    env = GridWorld(scenario.world, scenario.rewards)
+    env.reset(seed=np.random.SeedSequence(seed, spawn_key=(0,)))
+    learners = [
+        FuzzyActorCritic(scenario.learner, 2, agent_rng(seed, i))
+        for i in range(scenario.world.n_agents)
+    ]
+    return env, learners
+
+
+def run_episode(
+    env: GridWorld,
+    learners: Sequence[FuzzyActorCritic],
+    *,
+    greedy: bool = False,
+    record_route: bool = False,
+) -> EpisodeResult:
+    """One episode: every agent from its start until all arrived or the cap (Step 1-9)."""
+    obs, _ = env.reset()
+    names = env.possible_agents
+    index = {a: i for i, a in enumerate(names)}
+    for a in names:
+        learners[index[a]].reset(obs[a])
+    route = [[obs[a]] for a in names] if record_route else None
+    arrivals: list[int | None] = [None] * len(names)
+    rewards = [0.0] * len(names)
+    together = in_band = 0
+    while env.agents:
+        travelling = env.agents
+        actions: dict[str, int | None] = {a: learners[index[a]].act(greedy) for a in travelling}
+        obs, rew, term, _trunc, _info = env.step(actions)
+        if len(travelling) > 1:
+            together += 1
+            in_band += env.swarm_in_band
+        for a, x in obs.items():
+            i = index[a]
+            learners[i].update(rew[a], x, term[a])
+            rewards[i] += rew[a]
+            if term[a]:
+                arrivals[i] = env.step_count
+            if route is not None:
+                route[i].append(x)
+    capped = any(t is None for t in arrivals)
+    return EpisodeResult(env.step_count, capped, arrivals, together, in_band, rewards, route)
+
+
+def learner_path(root: Path, run_index: int, agent_index: int) -> Path:
+    return root / f"run_{run_index}" / f"agent_{agent_index}.npz"
+
+
+def _load_learners(
+    scenario: ScenarioConfig, root: Path, run_index: int, seed: int
+) -> list[FuzzyActorCritic]:
+    return [
+        FuzzyActorCritic.load(
+            learner_path(root, run_index, i), scenario.learner, agent_rng(seed, i)
+        )
+        for i in range(scenario.world.n_agents)
+    ]
+
+
+def _pretrain_scenario(scenario: ScenarioConfig) -> ScenarioConfig:
+    exp = scenario.experiment
+    assert exp.pretrain is not None
+    base = get_scenario(exp.pretrain)
+    if base.world.n_agents != scenario.world.n_agents:
+        raise ConfigError(
+            f"experiment.pretrain: {exp.pretrain} has {base.world.n_agents} agents, "
+            f"{scenario.name} has {scenario.world.n_agents}"
+        )
+    episodes = exp.pretrain_episodes or base.experiment.episodes
+    return dataclasses.replace(
+        base,
+        experiment=dataclasses.replace(
+            base.experiment, runs=exp.runs, seed=exp.seed, episodes=episodes
+        ),
+    )
+
+
+def train_run(
+    scenario: ScenarioConfig,
+    run_index: int,
+    out_dir: Path | None = None,
+    progress: ProgressFn | None = None,
+) -> dict[str, Any]:
+    """One run: its episodes, then one greedy episode from the starts. A results.json entry."""
+    t0 = time.perf_counter()
+    exp = scenario.experiment
+    seed = run_seed(exp.seed, run_index)
+    env, learners = make_run(scenario, seed)
+    record: dict[str, Any] = {"seed": seed}
+    if exp.init_from is not None or exp.pretrain is not None:
+        if exp.init_from is not None:
+            root = Path(exp.init_from)
+        else:
+            pre = _pretrain_scenario(scenario)
+            if out_dir is None:
+                raise ConfigError("experiment.pretrain: needs an output folder for the learners")
+            pre_dir = out_dir / "pretrain"
+            record["pretrain"] = train_run(pre, run_index, pre_dir, progress)
+            record["pretrain"]["scenario"] = pre.name
+            root = pre_dir / "learners"
+        learners = _load_learners(scenario, root, run_index, seed)
+    for learner in learners:
+        learner.learning = exp.learning
+
+    recorded = set(exp.route_episodes) | {exp.episodes}
+    steps: list[int] = []
+    capped = 0
+    routes: dict[str, Any] = {}
+    growth: list[list[list[int]]] = [[] for _ in learners]
+    in_band: list[float | None] = []
+    total_steps = 0
+    for episode in range(1, exp.episodes + 1):
+        ep = run_episode(env, learners, greedy=exp.greedy, record_route=episode in recorded)
+        steps.append(ep.steps)
+        capped += ep.capped
+        total_steps += ep.steps
+        in_band.append(ep.in_band_fraction)
+        for i, learner in enumerate(learners):
+            growth[i].append([total_steps, *learner.net.mf_counts, learner.net.n_rules])
+        if ep.route is not None:
+            routes[str(episode)] = ep.route
+        if progress is not None:
+            progress(ep.steps)
+
+    for learner in learners:
+        learner.learning = False
+    greedy = run_episode(env, learners, greedy=True, record_route=True)
+    for learner in learners:
+        learner.learning = exp.learning
+
+    if out_dir is not None:
+        for i, learner in enumerate(learners):
+            learner.save(learner_path(out_dir / "learners", run_index, i))
+    record.update(
+        {
+            "episode_steps": steps,
+            "capped": capped,
+            "episode_in_band": in_band,
+            "greedy_steps": greedy.arrivals,
+            "greedy_in_band": greedy.in_band_fraction,
+            "greedy_route": greedy.route,
+            "fuzzy": [
+                {"mfs": lr.net.mf_counts, "rules": lr.net.n_rules} for lr in learners
+            ],
+            "growth": growth,
+            "routes": routes,
+            "wall_s": round(time.perf_counter() - t0, 3),
+        }
+    )
+    return record
+
+
+def summarize(scenario: ScenarioConfig, runs: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    """Figures over runs: the mean learning curve and how the greedy routes came out."""
+    curves = np.array([r["episode_steps"] for r in runs], dtype=float)
+    mean = curves.mean(axis=0)
+    below = np.flatnonzero(mean < 100)
+    shortest = GridWorld(scenario.world, scenario.rewards).shortest_steps()
+    last_arrivals = [_last_arrival(r["greedy_steps"]) for r in runs]
+    fractions = [r["greedy_in_band"] for r in runs if r["greedy_in_band"] is not None]
+    return {
+        "mean_episode_steps": [round(float(m), 3) for m in mean],
+        "first_episode_mean_below_100": int(below[0]) + 1 if below.size else None,
+        "shortest_steps": shortest,
+        "greedy_last_arrival": last_arrivals,
+        "runs_greedy_shortest": sum(a is not None and a <= max(shortest) for a in last_arrivals),
+        "runs_greedy_arrived": sum(a is not None for a in last_arrivals),
+        "capped_episodes": sum(r["capped"] for r in runs),
+        "mean_greedy_in_band": round(statistics.fmean(fractions), 4) if fractions else None,
+    }
+
+
+def _last_arrival(arrivals: Sequence[int | None]) -> int | None:
+    """The step on which the last agent arrived; None if any did not."""
+    return None if any(a is None for a in arrivals) else max(a for a in arrivals if a is not None)
+
+
+_counter: Any = None
+
+
+def _init_worker(counter: Any) -> None:
+    global _counter
+    _counter = counter
+
+
+def _count_episode(_steps: int) -> None:
+    with _counter.get_lock():
+        _counter.value += 1
+
+
+def _worker(scenario: ScenarioConfig, run_index: int, out_dir: Path | None) -> dict[str, Any]:
+    return train_run(scenario, run_index, out_dir, _count_episode)
+
+
+def _episodes_per_run(scenario: ScenarioConfig) -> int:
+    exp = scenario.experiment
+    if exp.pretrain is not None and exp.init_from is None:
+        return exp.episodes + _pretrain_scenario(scenario).experiment.episodes
+    return exp.episodes
+
+
+def train(
+    scenario: ScenarioConfig,
+    out_dir: Path | None = None,
+    workers: int | None = None,
+    progress: bool = False,
+) -> dict[str, Any]:
+    """All runs of ``scenario``; results.json's contents (written if ``out_dir`` is given)."""
+    exp = scenario.experiment
+    workers = max(1, min(workers or os.cpu_count() or 1, exp.runs))
+    total = exp.runs * _episodes_per_run(scenario)
+    bar = _progress_bar(total, scenario.name) if progress else None
+    t0 = time.perf_counter()
+    try:
+        if workers == 1:
+
+            def tick(steps: int) -> None:
+                if bar is not None:
+                    bar.update(1)
+                    bar.set_postfix(steps=steps, refresh=False)
+
+            runs = [train_run(scenario, r, out_dir, tick) for r in range(exp.runs)]
+        else:
+            counter = mp.get_context("fork").Value("l", 0)
+            with cf.ProcessPoolExecutor(
+                workers, mp.get_context("fork"), _init_worker, (counter,)
+            ) as pool:
+                futures = [pool.submit(_worker, scenario, r, out_dir) for r in range(exp.runs)]
+                pending = set(futures)
+                done_before = 0
+                while pending:
+                    _, pending = cf.wait(pending, timeout=0.25)
+                    if bar is not None:
+                        bar.update(counter.value - done_before)
+                        done_before = counter.value
+                runs = [f.result() for f in futures]
+    finally:
+        if bar is not None:
+            bar.close()
+    results = {
+        "scenario": scenario.name,
+        "config": to_mapping(scenario),
+        "runs": runs,
+        "summary": summarize(scenario, runs),
+        "wall_s": round(time.perf_counter() - t0, 3),
+        "workers": workers,
+    }
+    if out_dir is not None:
+        write_results(out_dir / "results.json", results)
+    return results
+
+
+def _progress_bar(total: int, name: str) -> Any:
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc=name, unit="ep", dynamic_ncols=True)
+
+
+def write_results(path: Path, results: dict[str, Any]) -> None:
+    """Write ``results`` as JSON atomically."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".results.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            json.dump(results, fh, separators=(",", ":"))
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise

@@ -1,0 +1,167 @@
+import math
+import zipfile
+
+import numpy as np
+import pytest
+
+from swarm_nf_ros.config import LearnerConfig
+from swarm_nf_ros.core.actor_critic import FuzzyActorCritic
+from swarm_nf_ros.errors import CheckpointError
+
+
+def _two_rule_learner(normalization="firing"):
+    """Rules at x = 0 and x = 1 (y = 0), sigma 0.5, so x = 0.5 fires both equally."""
+    learner = FuzzyActorCritic(
+        LearnerConfig(sigma=0.5, actor_normalization=normalization), 2, np.random.default_rng(0)
+    )
+    learner.reset([0.0, 0.0])
+    learner.reset([1.0, 0.0])
+    assert learner.net.n_rules == 2
+    learner.v = [1.0, 3.0]
+    learner.w = [[1.0, 0.0, 0.0, 0.0], [3.0, 0.0, 0.0, 0.0]]
+    learner._w_sums = [4.0, 0.0, 0.0, 0.0]
+    return learner
+
+
+def test_eq4_value_is_the_firing_weighted_mean():
+    learner = _two_rule_learner()
+    act = learner.net.activation([0.5, 0.0])
+    assert act.phi == pytest.approx((math.exp(-0.5), math.exp(-0.5)))
+    assert learner.value(act) == pytest.approx(2.0, abs=1e-15)
+
+
+def test_eq5_firing_normalization_divides_by_sum_phi():
+    learner = _two_rule_learner("firing")
+    values = learner.action_values(learner.net.activation([0.5, 0.0]))
+    assert values == pytest.approx([2.0, 0.0, 0.0, 0.0], abs=1e-15)
+
+
+def test_eq5_as_printed_divides_by_sum_of_weights():
+    learner = _two_rule_learner("weights")
+    values = learner.action_values(learner.net.activation([0.5, 0.0]))
+    # (1 * e^-0.5 + 3 * e^-0.5) / (1 + 3); actions with sum_k w_kj = 0 are undefined: 0.
+    assert values == pytest.approx([math.exp(-0.5), 0.0, 0.0, 0.0], abs=1e-15)
+
+
+def test_eq6_boltzmann_probabilities():
+    learner = FuzzyActorCritic(LearnerConfig(temperature=0.1))
+    p = learner.probabilities([0.0, 0.1, 0.0, 0.0])
+    e = math.e
+    assert p == pytest.approx([1 / (3 + e), e / (3 + e), 1 / (3 + e), 1 / (3 + e)])
+
+
+def test_eq6_sampling_follows_the_probabilities():
+    learner = FuzzyActorCritic(LearnerConfig(temperature=0.1), 2, np.random.default_rng(1))
+    learner.reset([1.0, 1.0])
+    learner.w[0] = [0.25, 0.25 + 0.1 * math.log(3.0), 0.25, 0.25]  # action 1 three times as likely
+    counts = np.bincount([learner.act() for _ in range(6000)], minlength=4)
+    assert counts / 6000 == pytest.approx([1 / 6, 3 / 6, 1 / 6, 1 / 6], abs=0.02)
+
+
+def test_greedy_takes_the_largest_action_value():
+    learner = FuzzyActorCritic(LearnerConfig())
+    learner.reset([1.0, 1.0])
+    learner.w[0] = [0.1, 0.2, 0.9, 0.3]
+    assert learner.act(greedy=True) == 2
+
+
+def test_eq10_to_12_one_update_by_hand():
+    cfg = LearnerConfig()  # Table I: v0 1.0, w0 0.25, beta 0.3, gamma 0.9
+    learner = FuzzyActorCritic(cfg, 2, np.random.default_rng(0))
+    learner.reset([1.0, 1.0])
+    a = learner.act()
+    # A wall crash: reward -1, the agent stays. TD = -1 + 0.9 * 1 - 1 = -1.1.
+    td = learner.update(-1.0, (1.0, 1.0), False)
+    assert td == pytest.approx(-1.1)
+    assert learner.v == pytest.approx([1.0 - 0.33])
+    expected = [0.25] * 4
+    expected[a] = 0.25 - 0.33
+    assert learner.w[0] == pytest.approx(expected)
+    # A move to a new cell: its rule starts at v0 = 1. TD = 0 + 0.9 * 1 - 0.67.
+    b = learner.act()
+    td = learner.update(0.0, (2.0, 1.0), False)
+    assert td == pytest.approx(0.9 - 0.67)
+    assert learner.v[0] == pytest.approx(0.67 + 0.3 * (0.9 - 0.67))
+    assert learner.v[1] == 1.0
+    assert learner.w[0][b] == pytest.approx(expected[b] + 0.3 * (0.9 - 0.67))
+
+
+def test_terminal_update_has_no_next_value():
+    learner = FuzzyActorCritic(LearnerConfig(), 2, np.random.default_rng(0))
+    learner.reset([1.0, 1.0])
+    learner.act()
+    assert learner.update(100.0, (1.0, 2.0), True) == pytest.approx(100.0 - 1.0)
+    with pytest.raises(RuntimeError, match="before reset"):
+        learner.act()
+
+
+def test_no_learning_freezes_weights_but_not_the_net():
+    learner = FuzzyActorCritic(LearnerConfig(), 2, np.random.default_rng(0))
+    learner.learning = False
+    learner.reset([1.0, 1.0])
+    learner.act()
+    learner.update(-1.0, (2.0, 1.0), False)
+    assert learner.v == [1.0, 1.0] and learner.w[0] == [0.25] * 4
+
+
+def _trained(steps=300, seed=0):
+    rng = np.random.default_rng(seed)
+    learner = FuzzyActorCritic(LearnerConfig(), 2, np.random.default_rng(seed))
+    x = (1.0, 1.0)
+    learner.reset(x)
+    for _ in range(steps):
+        a = learner.act()
+        x = (float(np.clip(x[0] + rng.integers(-1, 2), 1, 10)), float(np.clip(x[1] + a % 2, 1, 10)))
+        learner.update(float(rng.normal()), x, False)
+    return learner
+
+
+def test_save_load_round_trip_continues_identically(tmp_path):
+    a = _trained()
+    path = a.save(tmp_path / "a.npz")
+    b = FuzzyActorCritic.load(path)
+    assert b.v == a.v and b.w == a.w and b.net.centres == a.net.centres
+    assert b.net.rule_mfs == a.net.rule_mfs and b.config == a.config
+    for learner in (a, b):
+        learner.reset((3.0, 4.0))
+    assert [a.act() for _ in range(50)] == [b.act() for _ in range(50)]
+
+
+def test_load_with_new_hyperparameters_but_same_structure(tmp_path):
+    path = _trained().save(tmp_path / "a.npz")
+    b = FuzzyActorCritic.load(path, LearnerConfig(temperature=0.05))
+    assert b.config.temperature == 0.05
+    with pytest.raises(CheckpointError, match="sigma"):
+        FuzzyActorCritic.load(path, LearnerConfig(sigma=0.5))
+
+
+def test_load_bad_files(tmp_path):
+    with pytest.raises(CheckpointError, match="no such learner file"):
+        FuzzyActorCritic.load(tmp_path / "missing.npz")
+    empty = tmp_path / "empty.npz"
+    empty.write_bytes(b"")
+    with pytest.raises(CheckpointError, match="not a readable learner file"):
+        FuzzyActorCritic.load(empty)
+    good = _trained().save(tmp_path / "good.npz")
+    truncated = tmp_path / "truncated.npz"
+    truncated.write_bytes(good.read_bytes()[: good.stat().st_size // 2])
+    with pytest.raises(CheckpointError, match="not a readable learner file"):
+        FuzzyActorCritic.load(truncated)
+    other = tmp_path / "other.npz"
+    np.savez(other, x=np.zeros(3))
+    with pytest.raises(CheckpointError, match="no metadata"):
+        FuzzyActorCritic.load(other)
+
+
+def test_load_rejects_another_version(tmp_path):
+    import json
+
+    arrays = _trained().state_arrays()
+    meta = json.loads(str(arrays["meta"]))
+    meta["version"] = 99
+    arrays["meta"] = np.array(json.dumps(meta))
+    path = tmp_path / "v99.npz"
+    np.savez(path, **arrays)
+    with pytest.raises(CheckpointError, match="version 99"):
+        FuzzyActorCritic.load(path)
+    assert zipfile.is_zipfile(path)

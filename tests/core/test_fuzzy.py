@@ -1,0 +1,102 @@
+import math
+
+import numpy as np
+import pytest
+
+from swarm_nf_ros.config import LearnerConfig
+from swarm_nf_ros.core.actor_critic import FuzzyActorCritic
+from swarm_nf_ros.core.fuzzy import NEGLIGIBLE, FuzzyNet
+
+
+def test_membership_is_eq1():
+    net = FuzzyNet(1, sigma=0.5, threshold=0.4)
+    net.grow([2.0])
+    # exp(-(2.3 - 2)^2 / (2 * 0.25)) = exp(-0.18)
+    assert net.membership(0, 0, 2.3) == pytest.approx(math.exp(-0.18), abs=1e-15)
+
+
+def test_first_input_makes_one_function_per_dimension_and_one_rule():
+    net = FuzzyNet(2, sigma=0.1, threshold=0.4)
+    assert net.grow([3.0, 7.0]) == 1
+    assert net.centres == [[3.0], [7.0]]
+    assert net.n_rules == 1
+    act = net.activation([3.0, 7.0])
+    assert act.rules == (0,) and act.phi == (1.0,)
+
+
+def test_eq3_threshold_decides_growth():
+    net = FuzzyNet(1, sigma=0.1, threshold=0.4)
+    net.grow([1.0])
+    # B(1.1) = exp(-0.5) = 0.607 >= 0.4: covered; B(1.2) = exp(-2) = 0.135 < 0.4: new function.
+    assert net.grow([1.1]) == 0
+    assert net.grow([1.2]) == 1
+    assert net.centres == [[1.0, 1.2]]
+
+
+def test_new_function_makes_rules_with_every_function_of_the_other_dimensions():
+    net = FuzzyNet(2, sigma=0.1, threshold=0.4)
+    net.grow([1.0, 1.0])
+    net.grow([1.0, 2.0])  # y grows: 1 new rule
+    assert net.grow([2.0, 1.0]) == 2  # x grows: a rule with each of the 2 y functions
+    assert net.mf_counts == [2, 2]
+    assert sorted(net.rule_mfs) == [(0, 0), (0, 1), (1, 0), (1, 1)]
+
+
+def test_the_36_by_36_grid_grows_36_functions_per_dimension_and_1296_rules():
+    net = FuzzyNet(2, sigma=0.1, threshold=0.4)
+    for x in range(1, 37):
+        for y in range(1, 37):
+            net.grow([float(x), float(y)])
+    assert net.mf_counts == [36, 36]
+    assert net.n_rules == 1296
+
+
+def _random_learner(rng, n_points, spread, sigma=0.1, normalization="firing"):
+    cfg = LearnerConfig(sigma=sigma, actor_normalization=normalization)
+    learner = FuzzyActorCritic(cfg, 2, np.random.default_rng(0))
+    for x in rng.uniform(1, spread, size=(n_points, 2)):
+        learner.reset(x)
+    learner.v = list(rng.uniform(-100, 100, learner.net.n_rules))
+    learner.w = [list(row) for row in rng.uniform(-50, 50, (learner.net.n_rules, 4))]
+    learner._w_sums = list(np.sum(learner.w, axis=0))
+    return learner
+
+
+@pytest.mark.parametrize("normalization", ["firing", "weights"])
+@pytest.mark.parametrize(("n_points", "spread", "sigma"), [(4, 2, 0.1), (60, 36, 0.1), (400, 36, 0.3)])
+def test_window_equals_dense_sum_over_all_rules(normalization, n_points, spread, sigma):
+    rng = np.random.default_rng(7)
+    learner = _random_learner(rng, n_points, spread, sigma, normalization)
+    assert learner.net.n_rules >= 4
+    for x in rng.uniform(1, spread, size=(200, 2)):
+        learner.net.grow(x)
+        if learner.net.n_rules != len(learner.v):  # keep weights in step with new rules
+            extra = learner.net.n_rules - len(learner.v)
+            learner.v += [1.0] * extra
+            learner.w += [[0.25] * 4 for _ in range(extra)]
+            learner._w_sums = list(np.sum(learner.w, axis=0))
+        act = learner.net.activation(x)
+        dense_v, dense_a = learner.dense_value_and_actions(x)
+        assert abs(learner.value(act) - dense_v) <= 1e-12 * max(1.0, abs(dense_v))
+        for a, d in zip(learner.action_values(act), dense_a):
+            assert abs(a - d) <= 1e-12 * max(1.0, abs(d))
+
+
+def test_window_leaves_out_only_negligible_rules():
+    rng = np.random.default_rng(3)
+    net = FuzzyNet(2, sigma=0.1, threshold=0.4)
+    for x in rng.uniform(1, 36, size=(300, 2)):
+        net.grow(x)
+    x = [10.05, 20.02]
+    net.grow(x)
+    act = net.activation(x)
+    dense = net.dense_activation(x)
+    outside = np.delete(dense, list(act.rules))
+    assert outside.max(initial=0.0) < NEGLIGIBLE
+    np.testing.assert_allclose(dense[list(act.rules)], act.phi, rtol=0, atol=1e-15)
+
+
+def test_restore_rejects_a_rule_table_that_is_not_a_product():
+    net = FuzzyNet(2, sigma=0.1, threshold=0.4)
+    with pytest.raises(ValueError, match="Cartesian product"):
+        net.restore([[1.0, 2.0], [1.0]], [(0, 0)])

@@ -1,0 +1,68 @@
+import json
+
+import pytest
+
+from swarm_nf_ros.cli import main
+
+
+def test_train_end_to_end_writes_results_and_pictures(tmp_path, capsys):
+    out = tmp_path / "run"
+    code = main([
+        "train", "--scenario", "paper-b-swarm", "--runs", "2", "--episodes", "6",
+        "--seed", "3", "--set", "world.max_steps=2000", "--out", str(out), "--quiet",
+    ])
+    assert code == 0
+    results = json.loads((out / "results.json").read_text())
+    assert results["scenario"] == "paper-b-swarm"
+    assert [r["seed"] for r in results["runs"]] == [3, 4]
+    for name in ("learning_curve.png", "routes_ep1.png", "routes_ep6.png",
+                 "routes_greedy.png", "fuzzy_growth.png"):
+        assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert (out / "learners" / "run_1" / "agent_1.npz").is_file()
+    assert "greedy last arrival" in capsys.readouterr().out
+
+
+def test_train_refuses_to_overwrite(tmp_path, capsys):
+    (tmp_path / "results.json").write_text("{}")
+    assert main(["train", "--scenario", "paper-a", "--out", str(tmp_path), "--quiet"]) == 2
+    assert "exists already" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["train", "--scenario", "nope"], "unknown scenario 'nope'"),
+        (["train", "--set", "learner.gamma=7"], "learner.gamma: must be in [0, 1]"),
+        (["train", "--episodes", "0"], "experiment.episodes: must be >= 1"),
+        (["train", "--config", "/nonexistent/x.yaml"], "cannot read"),
+    ],
+)
+def test_bad_input_is_one_error_line_and_exit_2(argv, message, capsys):
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("ERROR: ") and message in err[0]
+
+
+
+
+def test_output_that_is_a_file(tmp_path, capsys):
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    assert main(["train", "--scenario", "paper-a", "--out", str(blocker / "x"), "--quiet"]) == 2
+    assert "not writable" in capsys.readouterr().err
+
+
+def test_scenarios_lists_every_preset(capsys):
+    assert main(["scenarios"]) == 0
+    out = capsys.readouterr().out
+    for name in ("paper-a", "paper-b-individual", "paper-b-swarm", "paper-c3", "paper-c4", "paper-d"):
+        assert name in out
+
+
+def test_help_exits_0(capsys):
+    assert main(["train", "--help"]) == 0
+    assert "--scenario" in capsys.readouterr().out
+
+
+def test_unknown_option_exits_2(capsys):
+    assert main(["train", "--bogus"]) == 2

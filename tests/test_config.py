@@ -1,0 +1,122 @@
+import pytest
+
+from swarm_nf_ros.config import (
+    LearnerConfig,
+    ScenarioConfig,
+    apply_overrides,
+    load_yaml,
+    parse_override,
+)
+from swarm_nf_ros.errors import ConfigError, UnknownScenarioError
+from swarm_nf_ros.scenarios import SCENARIOS, get_scenario
+
+
+def test_learner_defaults_are_table_i():
+    cfg = LearnerConfig()
+    assert (cfg.sigma, cfg.threshold, cfg.v_init, cfg.w_init) == (0.1, 0.4, 1.0, 0.25)
+    assert (cfg.beta_v, cfg.beta_w, cfg.gamma, cfg.temperature) == (0.3, 0.3, 0.9, 0.1)
+    assert cfg.n_actions == 4 and cfg.actor_normalization == "firing"
+
+
+def test_reward_defaults_are_table_i():
+    r = get_scenario("paper-b-swarm").rewards
+    assert (r.goal, r.crash, r.r_swarm, r.r_a_swarm, r.min_dis, r.max_dis) == (
+        100.0, -1.0, 1.0, -1.0, 1.5, 3.0,
+    )
+    assert r.swarm and not get_scenario("paper-b-individual").rewards.swarm
+
+
+def test_presets_have_the_papers_starts():
+    assert get_scenario("paper-a").world.starts == ((1.0, 1.0),)
+    assert get_scenario("paper-b-swarm").world.starts == ((1.0, 4.0), (3.0, 1.0))
+    assert get_scenario("paper-c3").world.n_agents == 3
+    assert get_scenario("paper-c4").world.n_agents == 4
+    assert get_scenario("paper-d").world.starts == ((1.0, 22.0), (19.0, 1.0))
+    assert get_scenario("paper-d").experiment.pretrain == "paper-b-swarm"
+    assert set(SCENARIOS) >= {"paper-a", "paper-b-individual", "paper-b-swarm"}
+
+
+def test_unknown_scenario_names_the_known_ones():
+    with pytest.raises(UnknownScenarioError, match="unknown scenario 'paper-z'.*paper-a"):
+        get_scenario("paper-z")
+
+
+@pytest.mark.parametrize(
+    ("override", "message"),
+    [
+        ("learner.sigma=-1", "learner.sigma: must be > 0"),
+        ("learner.gamma=1.5", "learner.gamma: must be in"),
+        ("learner.actor_normalization=both", "actor_normalization: must be one of"),
+        ("learner.temperature=0", "temperature"),
+        ("learner.sigma=abc", "learner.sigma: must be a number"),
+        ("learner.bogus=1", "learner.bogus: unknown key"),
+        ("world.starts=[[0, 1]]", r"world.starts\[0\]: must lie inside the arena"),
+        ("world.starts=[[1, 1], [1, 1]]", "must differ"),
+        ("world.starts=[[1.5, 1]]", "whole cell"),
+        ("world.max_steps=0", "world.max_steps"),
+        ("world.goals=[{x: [5, 2], y: [1, 1]}]", "min <= max"),
+        ("rewards.max_dis=1", "rewards.max_dis: must be >= min_dis"),
+        ("rewards.swarm=yes please", "rewards.swarm: must be true or false"),
+        ("experiment.runs=0", "experiment.runs"),
+        ("experiment.episodes=1.5", "experiment.episodes: must be an integer"),
+    ],
+)
+def test_bad_values_name_the_field(override, message):
+    with pytest.raises(ConfigError, match=message):
+        apply_overrides(get_scenario("paper-b-swarm"), [parse_override(override)])
+
+
+def test_swarm_rewards_need_two_agents():
+    with pytest.raises(ConfigError, match="at least two agents"):
+        apply_overrides(get_scenario("paper-a"), [parse_override("rewards.swarm=true")])
+
+
+def test_override_syntax():
+    assert parse_override("learner.gamma=0.99") == {"learner": {"gamma": 0.99}}
+    with pytest.raises(ConfigError, match="section.key=value"):
+        parse_override("gamma")
+
+
+def test_yaml_from_a_preset_with_changes(tmp_path):
+    path = tmp_path / "mine.yaml"
+    path.write_text(
+        "scenario: paper-b-swarm\n"
+        "learner: {gamma: 0.99}\n"
+        "world:\n  width: 20\n  height: 20\n  starts: [[1, 1], [2, 2]]\n"
+        "  goals: [{x: [18, 20], y: [18, 20]}]\n"
+        "experiment: {runs: 2}\n"
+    )
+    s = load_yaml(path)
+    assert s.name == "mine" and s.learner.gamma == 0.99 and s.learner.sigma == 0.1
+    assert s.world.width == 20 and s.world.goals[0].x == (18.0, 20.0)
+    assert s.rewards.swarm and s.experiment.runs == 2
+
+
+def test_yaml_without_a_preset(tmp_path):
+    path = tmp_path / "plain.yaml"
+    path.write_text("name: plain\nworld: {starts: [[2, 3]]}\n")
+    s = load_yaml(path)
+    assert isinstance(s, ScenarioConfig) and s.world.starts == ((2.0, 3.0),)
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("", "file is empty"),
+        ("learner: [1, 2\n", "not valid YAML at line"),
+        ("- 1\n- 2\n", "must be a mapping of sections"),
+        ("scenario: nope\n", "unknown scenario 'nope'"),
+        ("learner: {sigma: 0}\n", r"bad.yaml: learner.sigma: must be > 0"),
+        ("learnr: {}\n", "learnr: unknown key"),
+    ],
+)
+def test_bad_yaml_files(tmp_path, text, message):
+    path = tmp_path / "bad.yaml"
+    path.write_text(text)
+    with pytest.raises(ConfigError, match=message):
+        load_yaml(path)
+
+
+def test_missing_yaml_file(tmp_path):
+    with pytest.raises(ConfigError, match="cannot read"):
+        load_yaml(tmp_path / "nope.yaml")

@@ -1,0 +1,88 @@
+import json
+
+import pytest
+
+from swarm_nf_ros.cli import load_scenario
+from swarm_nf_ros.train import train
+
+SHORT = ["experiment.runs=2", "experiment.episodes=12", "world.max_steps=3000"]
+
+
+def _strip_timing(runs):
+    return [{k: v for k, v in r.items() if k != "wall_s"} for r in runs]
+
+
+def test_same_seed_same_runs_whatever_the_workers():
+    scenario = load_scenario("paper-b-swarm", None, SHORT)
+    one = train(scenario, workers=1)
+    two = train(scenario, workers=2)
+    assert _strip_timing(one["runs"]) == _strip_timing(two["runs"])
+    assert [r["seed"] for r in one["runs"]] == [0, 1]
+
+
+def test_run_r_depends_on_its_seed_only():
+    both = train(load_scenario("paper-a", None, [*SHORT, "experiment.seed=5"]), workers=1)
+    alone = train(load_scenario("paper-a", None, [*SHORT, "experiment.seed=6", "experiment.runs=1"]))
+    assert _strip_timing(both["runs"])[1] == _strip_timing(alone["runs"])[0]
+    assert both["runs"][0]["episode_steps"] != both["runs"][1]["episode_steps"]
+
+
+def test_results_fields():
+    res = train(load_scenario("paper-b-individual", None, SHORT), workers=1)
+    assert res["scenario"] == "paper-b-individual"
+    for run in res["runs"]:
+        assert len(run["episode_steps"]) == 12 and all(isinstance(s, int) for s in run["episode_steps"])
+        assert run["capped"] == sum(s >= 3000 for s in run["episode_steps"])
+        assert len(run["greedy_steps"]) == 2
+        for fuzzy in run["fuzzy"]:
+            assert fuzzy["rules"] == fuzzy["mfs"][0] * fuzzy["mfs"][1]
+        assert run["routes"].keys() == {"1", "12"}
+    summary = res["summary"]
+    assert len(summary["mean_episode_steps"]) == 12
+    assert summary["shortest_steps"] == [57, 58]
+
+
+def test_the_printed_eq5_denominator_runs():
+    res = train(load_scenario("paper-a", None, [*SHORT, "learner.actor_normalization=weights"]))
+    assert len(res["runs"][0]["episode_steps"]) == 12
+
+
+def test_paper_d_trains_paper_b_swarm_then_evaluates_the_saved_learners(tmp_path):
+    scenario = load_scenario(
+        "paper-d", None,
+        ["experiment.runs=1", "experiment.episodes=2", "experiment.pretrain_episodes=10",
+         "world.max_steps=2000"],
+    )
+    res = train(scenario, tmp_path, workers=1)
+    run = res["runs"][0]
+    assert run["pretrain"]["scenario"] == "paper-b-swarm"
+    assert len(run["pretrain"]["episode_steps"]) == 10
+    assert (tmp_path / "pretrain" / "learners" / "run_0" / "agent_1.npz").is_file()
+    assert run["routes"]["1"][0][0] == [1.0, 22.0] or run["routes"]["1"][0][0] == (1.0, 22.0)
+    # Evaluation does not learn: the learners saved after it equal the pretrained ones.
+    from swarm_nf_ros.core.actor_critic import FuzzyActorCritic
+
+    before = FuzzyActorCritic.load(tmp_path / "pretrain" / "learners" / "run_0" / "agent_0.npz")
+    after = FuzzyActorCritic.load(tmp_path / "learners" / "run_0" / "agent_0.npz")
+    assert after.v[: len(before.v)] == before.v
+    json.dumps(res)  # results are plain JSON
+
+
+def test_init_from_saved_learners(tmp_path):
+    first = tmp_path / "first"
+    train(load_scenario("paper-a", None, SHORT), first, workers=1)
+    resumed = load_scenario(
+        "paper-a", None, [*SHORT, f"experiment.init_from={first / 'learners'}"]
+    )
+    res = train(resumed, workers=1)
+    fresh = train(load_scenario("paper-a", None, SHORT), workers=1)
+    # Starting from trained learners, the first episodes are far shorter than from scratch.
+    assert res["runs"][0]["episode_steps"][0] < fresh["runs"][0]["episode_steps"][0]
+
+
+def test_missing_init_from_is_a_clear_error(tmp_path):
+    from swarm_nf_ros.errors import CheckpointError
+
+    scenario = load_scenario("paper-a", None, [*SHORT, f"experiment.init_from={tmp_path}"])
+    with pytest.raises(CheckpointError, match="no such learner file"):
+        train(scenario, workers=1)
