@@ -20,6 +20,7 @@ run: $(STAMP)
 	$(VENV)/bin/swarm-nf train --scenario paper-b-swarm --runs 2 --episodes 150 --out $(RUN_OUT)
 
 test: $(STAMP)
+	$(VENV)/bin/mypy
 	$(PY) -m pytest -q tests
 
 bench: $(STAMP)

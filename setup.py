@@ -15,7 +15,7 @@ setup(
     install_requires=["numpy>=1.26", "pyyaml>=6", "matplotlib>=3.8", "tqdm>=4.66", "mcap>=1.2"],
     extras_require={
         "ros": ["ros-jazzy-rclpy[fastrtps]", "ros-jazzy-common-interfaces"],
-        "test": ["pytest>=8"],
+        "test": ["pytest>=8", "mypy>=1.10", "types-PyYAML"],
     },
     zip_safe=True,
     maintainer="swarm_nf_ros developers",

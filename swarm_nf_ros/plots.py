@@ -69,7 +69,7 @@ def plot_routes(
     plt = _pyplot()
     world = config["world"]
     width, height = world["width"], world["height"]
-    fig, ax = plt.subplots(figsize=(5.2, 5.2), dpi=120)
+    fig, ax = plt.subplots(figsize=(5.2, 5.8), dpi=120)
     for goal in world["goals"]:
         (x0, x1), (y0, y1) = goal["x"], goal["y"]
         ax.add_patch(
@@ -93,7 +93,7 @@ def plot_routes(
     ax.set_xlabel("x")
     ax.set_ylabel("y")
     ax.set_title(title, fontsize=10)
-    ax.legend(fontsize=7, loc="lower right")
+    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.1), ncol=3, frameon=False)
     ax.grid(alpha=0.2)
     fig.tight_layout()
     fig.savefig(path)

@@ -8,6 +8,7 @@ of workers or on which process ran it.
 from __future__ import annotations
 
 import concurrent.futures as cf
+import copy
 import dataclasses
 import json
 import multiprocessing as mp
@@ -194,11 +195,11 @@ def train_run(
         if progress is not None:
             progress(ep.steps)
 
-    for learner in learners:
+    # The greedy evaluation runs on copies: the saved learners are the trained ones exactly.
+    evaluated = copy.deepcopy(learners)
+    for learner in evaluated:
         learner.learning = False
-    greedy = run_episode(env, learners, greedy=True, record_route=True)
-    for learner in learners:
-        learner.learning = exp.learning
+    greedy = run_episode(env, evaluated, greedy=True, record_route=True)
 
     if out_dir is not None:
         for i, learner in enumerate(learners):

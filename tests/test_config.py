@@ -120,3 +120,10 @@ def test_bad_yaml_files(tmp_path, text, message):
 def test_missing_yaml_file(tmp_path):
     with pytest.raises(ConfigError, match="cannot read"):
         load_yaml(tmp_path / "nope.yaml")
+
+
+def test_the_example_file_loads():
+    from pathlib import Path
+
+    s = load_yaml(Path(__file__).parent.parent / "config" / "example.yaml")
+    assert s.name == "example-wide-band" and s.rewards.max_dis == 4.0

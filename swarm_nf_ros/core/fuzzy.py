@@ -14,7 +14,9 @@ of the result, so only the few nearest centres of each dimension are evaluated. 
 checks the window against :meth:`FuzzyNet.dense_activation` to 1e-12.
 
 The hot path works on Python floats: a window holds one to a few rules, where numpy's per-call
-overhead would cost more than the arithmetic.
+overhead would cost more than the arithmetic. Activations are memoised per input until the net
+next grows (once covered, an input stays covered, and its window only changes when a function is
+added), which on the grid makes most steps a dictionary look-up.
 """
 
 from __future__ import annotations
@@ -32,6 +34,7 @@ __all__ = ["NEGLIGIBLE", "Activation", "FuzzyNet"]
 
 NEGLIGIBLE = 1e-20
 """Memberships below this are left out of the window (see the module docstring)."""
+_MEMO_LIMIT = 1 << 16
 
 
 class Activation(NamedTuple):
@@ -60,6 +63,8 @@ class FuzzyNet:
         self.rule_mfs: list[tuple[int, ...]] = []
         """Rule k's membership function index in each dimension; k is the creation order."""
         self._rule_of: dict[tuple[int, ...], int] = {}
+        self._memo: dict[tuple[float, ...], Activation] = {}
+        """Activations of inputs seen since the net last grew; growth clears it."""
 
     @property
     def mf_counts(self) -> list[int]:
@@ -112,6 +117,7 @@ class FuzzyNet:
         return members, best
 
     def _add_mf(self, dim: int, centre: float) -> int:
+        self._memo.clear()
         mf = len(self.centres[dim])
         self.centres[dim].append(centre)
         pos = bisect.bisect_left(self._sorted[dim], centre)
@@ -126,10 +132,15 @@ class FuzzyNet:
         return len(self.rule_mfs) - before
 
     def _evaluate(self, x: Sequence[float], grow: bool) -> tuple[Activation, int]:
+        key = x if type(x) is tuple else tuple(map(float, x))
+        known = self._memo.get(key)
+        if known is not None:
+            # Evaluated since the net last grew: covered (Eq. 3 holds) and unchanged.
+            return known, 0
         per_dim: list[list[tuple[int, float]]] = []
         created = 0
         for dim in range(self.n_inputs):
-            xi = float(x[dim])
+            xi = float(key[dim])
             members, best = self._window(dim, xi)
             # Eq. 3; the window holds every function with B >= NEGLIGIBLE < F.
             if grow and best < self.threshold:
@@ -150,7 +161,11 @@ class FuzzyNet:
             for combo in itertools.product(*per_dim):
                 rules.append(rule_of[tuple(mf for mf, _ in combo)])
                 phi.append(math.prod(b for _, b in combo))  # Eq. 2
-        return Activation(tuple(rules), tuple(phi), sum(phi)), created
+        act = Activation(tuple(rules), tuple(phi), sum(phi))
+        if len(self._memo) >= _MEMO_LIMIT:
+            self._memo.clear()
+        self._memo[key] = act
+        return act, created
 
     def dense_activation(self, x: Sequence[float]) -> npt.NDArray[np.float64]:
         """phi_k(x) of every rule k (Eq. 2), evaluated the naive O(K) way."""
@@ -173,6 +188,7 @@ class FuzzyNet:
             order = sorted(range(len(cs)), key=cs.__getitem__)
             self._sorted.append([cs[s] for s in order])
             self._sorted_ids.append(order)
+        self._memo.clear()
         self.rule_mfs = [tuple(int(s) for s in combo) for combo in rule_mfs]
         self._rule_of = {combo: k for k, combo in enumerate(self.rule_mfs)}
         expected = math.prod(len(cs) for cs in self.centres) if self.rule_mfs else 0

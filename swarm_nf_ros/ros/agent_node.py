@@ -1,0 +1,182 @@
+"""``agent_node``: one agent, one learner, one rclpy node.
+
+The node hears only the world: ``/swarm/poses`` (it reads its own pose from it) and its own
+``/agent_<i>/reward``. It pairs the two by stamp, feeds the learner exactly as the headless runner
+does (reset, act, update), and publishes its action and its learner's diagnostics. It never
+subscribes to another agent's topics.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections import deque
+from collections.abc import Sequence
+from typing import Any
+
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PoseArray, TwistStamped, Vector3Stamped
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.task import Future
+
+from swarm_nf_ros.core.actor_critic import FuzzyActorCritic
+from swarm_nf_ros.ros import convert
+from swarm_nf_ros.ros.params import AgentSettings, read_agent_settings
+from swarm_nf_ros.ros.topics import EPISODE, EVENT_QOS, POSES, STEP_QOS, Status, agent_name
+from swarm_nf_ros.ros.topics import agent_namespace
+from swarm_nf_ros.seeding import agent_rng
+
+__all__ = ["AgentNode", "main"]
+
+_MAX_UNPAIRED_POSES = 256
+
+
+class AgentNode(Node):
+    """Agent ``index``: node ``agent_<index>`` in namespace ``/agent_<index>``."""
+
+    def __init__(
+        self,
+        index: int,
+        *,
+        context: Any = None,
+        parameter_overrides: Sequence[Parameter] | None = None,
+        cli_args: Sequence[str] | None = None,
+    ) -> None:
+        super().__init__(
+            agent_name(index),
+            namespace=agent_namespace(index),
+            context=context,
+            parameter_overrides=list(parameter_overrides or []),
+            cli_args=list(cli_args) if cli_args is not None else None,
+        )
+        self.settings: AgentSettings = read_agent_settings(self, index)
+        s = self.settings
+        seed = s.scenario.experiment.seed
+        rng = agent_rng(seed, index)
+        if s.resume_from:
+            self.learner = FuzzyActorCritic.load(s.resume_from, s.scenario.learner, rng)
+        else:
+            self.learner = FuzzyActorCritic(s.scenario.learner, 2, rng)
+        self.learner.learning = s.learning
+        self.index = index
+        self.done: Future = Future()
+        """Completes when the world announces the end of the run (result: the event kind)."""
+        self.episodes_done = 0
+        self._episode = 0
+        self._in_episode = False
+        self._rewards: deque[tuple[int, float, Status, int]] = deque()
+        self._poses: dict[int, tuple[float, float]] = {}
+
+        self._action_pub = self.create_publisher(TwistStamped, "action", STEP_QOS)
+        self._diag_pub = (
+            self.create_publisher(DiagnosticArray, "diagnostics", STEP_QOS)
+            if s.diagnostics
+            else None
+        )
+        self.create_subscription(PoseArray, POSES, self._on_poses, STEP_QOS)
+        self.create_subscription(Vector3Stamped, "reward", self._on_reward, STEP_QOS)
+        self.create_subscription(DiagnosticArray, EPISODE, self._on_event, EVENT_QOS)
+        self.get_logger().info(
+            f"{s.scenario.name}: agent {index} of {s.scenario.world.n_agents}, seed {seed}, "
+            f"learning {'on' if s.learning else 'off'}"
+            + (f", resumed from {s.resume_from}" if s.resume_from else "")
+        )
+
+    # --- messages in ------------------------------------------------------------------------
+
+    def _on_poses(self, msg: PoseArray) -> None:
+        ns = convert.stamp_ns(msg.header.stamp)
+        poses = convert.poses_from_msg(msg)
+        if self.index >= len(poses):
+            self.get_logger().error(f"poses at {ns} ns hold {len(poses)} agents, I am {self.index}")
+            return
+        self._poses[ns] = poses[self.index]
+        if len(self._poses) > _MAX_UNPAIRED_POSES:  # steps after this agent arrived
+            for old in sorted(self._poses)[: len(self._poses) - _MAX_UNPAIRED_POSES]:
+                del self._poses[old]
+        self._drain()
+
+    def _on_reward(self, msg: Vector3Stamped) -> None:
+        self._rewards.append(convert.reward_from_msg(msg))
+        self._drain()
+
+    def _on_event(self, msg: DiagnosticArray) -> None:
+        _, kind, _values = convert.event_from_msg(msg)
+        if kind in ("finished", "aborted") and not self.done.done():
+            self._save()
+            self.done.set_result(kind)
+
+    # --- the learner ------------------------------------------------------------------------
+
+    def _drain(self) -> None:
+        """Handle rewards in the order the world sent them, each with the pose of its stamp."""
+        while self._rewards and self._rewards[0][0] in self._poses:
+            ns, reward, status, episode = self._rewards.popleft()
+            x = self._poses.pop(ns)
+            for old in [k for k in self._poses if k < ns]:
+                del self._poses[old]
+            self._handle(ns, reward, status, episode, x)
+
+    def _handle(
+        self, ns: int, reward: float, status: Status, episode: int, x: tuple[float, float]
+    ) -> None:
+        learner = self.learner
+        if status is Status.START:
+            self._episode = episode
+            self._in_episode = True
+            learner.reset(x)
+            self._act(ns)
+            return
+        if not self._in_episode:
+            return  # joined mid-episode: wait for the next start
+        learner.update(reward, x, status is Status.ARRIVED)
+        self._publish_diagnostics(ns)
+        if status is Status.TRAVELLING:
+            self._act(ns)
+        else:
+            self._in_episode = False
+            self.episodes_done += 1
+            self._save()
+
+    def _act(self, ns: int) -> None:
+        action = self.learner.act(self.settings.greedy)
+        self._action_pub.publish(convert.action_msg(ns, action))
+
+    def _publish_diagnostics(self, ns: int) -> None:
+        if self._diag_pub is None:
+            return
+        net = self.learner.net
+        self._diag_pub.publish(
+            convert.diagnostics_msg(
+                ns, self.get_name(), self.learner.last_td, self.learner.last_value,
+                net.mf_counts, net.n_rules, self._episode,
+            )
+        )
+
+    def on_shutdown(self) -> None:
+        """Ctrl-C or SIGTERM: keep what was learned."""
+        self._save()
+
+    def _save(self) -> None:
+        if self.settings.checkpoint:
+            self.learner.save(self.settings.checkpoint)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    from swarm_nf_ros.ros.runtime import run_single_node
+
+    argv = list(sys.argv if argv is None else argv)
+    from rclpy.utilities import remove_ros_args
+
+    parser = argparse.ArgumentParser(
+        prog="agent_node",
+        description="One agent with its own fuzzy actor-critic. ROS parameters after --ros-args.",
+    )
+    parser.add_argument("--index", type=int, required=True, help="agent index i (node agent_<i>)")
+    args = parser.parse_args(remove_ros_args(args=argv)[1:])
+    return run_single_node(lambda: AgentNode(args.index), argv, f"agent_{args.index}")
+
+
+if __name__ == "__main__":
+    sys.exit(main())

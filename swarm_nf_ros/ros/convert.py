@@ -1,0 +1,153 @@
+"""The one boundary between ROS messages and plain values. Nothing else touches message fields."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import Pose, PoseArray, TwistStamped, Vector3Stamped
+from rosgraph_msgs.msg import Clock
+
+from swarm_nf_ros.ros.topics import Status
+from swarm_nf_ros.world.grid import MOVES
+
+__all__ = [
+    "FRAME_ID",
+    "action_from_msg",
+    "action_msg",
+    "clock_msg",
+    "diagnostics_msg",
+    "event_from_msg",
+    "event_msg",
+    "poses_from_msg",
+    "poses_msg",
+    "reward_from_msg",
+    "reward_msg",
+    "stamp",
+    "stamp_ns",
+]
+
+FRAME_ID = "arena"
+_NS = 1_000_000_000
+_MOVE_INDEX = {move: j for j, move in enumerate(MOVES)}
+
+
+def stamp(ns: int) -> Time:
+    """Sim time ``ns`` nanoseconds as a message stamp."""
+    return Time(sec=ns // _NS, nanosec=ns % _NS)
+
+
+def stamp_ns(t: Time) -> int:
+    """A stamp as integer nanoseconds: the key that pairs one step's messages."""
+    return int(t.sec) * _NS + int(t.nanosec)
+
+
+def clock_msg(ns: int) -> Clock:
+    return Clock(clock=stamp(ns))
+
+
+def poses_msg(ns: int, positions: Sequence[tuple[float, float]]) -> PoseArray:
+    msg = PoseArray()
+    msg.header.stamp = stamp(ns)
+    msg.header.frame_id = FRAME_ID
+    poses = []
+    for x, y in positions:
+        p = Pose()
+        p.position.x = float(x)
+        p.position.y = float(y)
+        poses.append(p)
+    msg.poses = poses
+    return msg
+
+
+def poses_from_msg(msg: PoseArray) -> list[tuple[float, float]]:
+    return [(p.position.x, p.position.y) for p in msg.poses]
+
+
+def reward_msg(ns: int, reward: float, status: Status, episode: int) -> Vector3Stamped:
+    """x: the reward r_t, y: the :class:`Status`, z: the episode number."""
+    msg = Vector3Stamped()
+    msg.header.stamp = stamp(ns)
+    msg.header.frame_id = FRAME_ID
+    msg.vector.x = float(reward)
+    msg.vector.y = float(status)
+    msg.vector.z = float(episode)
+    return msg
+
+
+def reward_from_msg(msg: Vector3Stamped) -> tuple[int, float, Status, int]:
+    """(stamp ns, reward, status, episode)."""
+    v = msg.vector
+    return stamp_ns(msg.header.stamp), v.x, Status(int(v.y)), int(v.z)
+
+
+def action_msg(ns: int, action: int | None) -> TwistStamped:
+    """A move as a unit displacement per step in ``twist.linear`` (x, y); ``None`` stays."""
+    msg = TwistStamped()
+    msg.header.stamp = stamp(ns)
+    msg.header.frame_id = FRAME_ID
+    if action is not None:
+        dx, dy = MOVES[action]
+        msg.twist.linear.x = float(dx)
+        msg.twist.linear.y = float(dy)
+    return msg
+
+
+def action_from_msg(msg: TwistStamped) -> tuple[int, int | None]:
+    """(stamp ns, action index or None for stay). Raises ValueError for an unknown move."""
+    lin = msg.twist.linear
+    move = (lin.x, lin.y)
+    if move == (0.0, 0.0):
+        return stamp_ns(msg.header.stamp), None
+    if move not in _MOVE_INDEX:
+        raise ValueError(f"not a grid move: linear ({lin.x}, {lin.y})")
+    return stamp_ns(msg.header.stamp), _MOVE_INDEX[move]
+
+
+def _status(name: str, message: str, values: Mapping[str, object], hardware_id: str) -> DiagnosticStatus:
+    st = DiagnosticStatus()
+    st.level = DiagnosticStatus.OK
+    st.name = name
+    st.message = message
+    st.hardware_id = hardware_id
+    st.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
+    return st
+
+
+def diagnostics_msg(
+    ns: int, agent: str, td_error: float, value: float, mfs: Sequence[int], rules: int, episode: int
+) -> DiagnosticArray:
+    """One status ``<agent>/learner`` with keys td_error, value, mfs (comma-separated), rules,
+    episode; floats written with repr, so they read back exactly."""
+    msg = DiagnosticArray()
+    msg.header.stamp = stamp(ns)
+    msg.status = [
+        _status(
+            f"{agent}/learner",
+            "",
+            {
+                "td_error": repr(td_error),
+                "value": repr(value),
+                "mfs": ",".join(str(m) for m in mfs),
+                "rules": rules,
+                "episode": episode,
+            },
+            agent,
+        )
+    ]
+    return msg
+
+
+def event_msg(ns: int, kind: str, values: Mapping[str, object]) -> DiagnosticArray:
+    """An episode event: status name ``episode``, message ``kind``, the details as key-values."""
+    msg = DiagnosticArray()
+    msg.header.stamp = stamp(ns)
+    msg.status = [_status("episode", kind, values, "world")]
+    return msg
+
+
+def event_from_msg(msg: DiagnosticArray) -> tuple[int, str, dict[str, str]]:
+    """(stamp ns, kind, key-values) of an episode event."""
+    st = msg.status[0]
+    return stamp_ns(msg.header.stamp), st.message, {kv.key: kv.value for kv in st.values}

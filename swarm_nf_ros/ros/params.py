@@ -1,0 +1,150 @@
+"""ROS parameters of the nodes: declared once with typed defaults and descriptions, read into one
+frozen, validated settings object per node. A bad value raises :class:`ConfigError` naming the
+parameter, and the node refuses to start."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Literal
+
+from rcl_interfaces.msg import ParameterDescriptor, ParameterType
+from rclpy.exceptions import InvalidParameterTypeException, ParameterUninitializedException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from swarm_nf_ros.config import ScenarioConfig, apply_overrides, load_yaml, parse_override
+from swarm_nf_ros.errors import ConfigError
+from swarm_nf_ros.scenarios import get_scenario
+
+__all__ = ["AgentSettings", "WorldSettings", "read_agent_settings", "read_world_settings"]
+
+Mode = Literal["lockstep", "realtime"]
+
+# name: (default or type, description)
+_SCENARIO_PARAMS: dict[str, tuple[Any, str]] = {
+    "scenario": ("paper-b-swarm", "preset name (see `swarm-nf scenarios`); ignored if config is set"),
+    "config": ("", "path of a scenario YAML file (overrides scenario)"),
+    "overrides": (Parameter.Type.STRING_ARRAY, "section.key=value overrides, as `train --set`"),
+    "episodes": (0, "episodes to run; 0 takes the scenario's experiment.episodes"),
+    "seed": (-1, "run seed; -1 takes the scenario's experiment.seed"),
+}
+_WORLD_PARAMS: dict[str, tuple[Any, str]] = {
+    "mode": ("lockstep", "lockstep: step when every action for the step is in; realtime: rate_hz"),
+    "step_period": (0.1, "sim seconds one step advances /clock"),
+    "rate_hz": (10.0, "steps per wall second in realtime mode"),
+    "action_timeout": (5.0, "wall seconds to wait for an action before it counts as stay"),
+    "start_timeout": (30.0, "wall seconds to wait for every agent to be matched on every topic"),
+    "max_missed": (3, "consecutive missed actions after which an agent is declared lost"),
+}
+_AGENT_PARAMS: dict[str, tuple[Any, str]] = {
+    "learning": (True, "false freezes the learner's weights (evaluation)"),
+    "greedy": (False, "select actions by argmax instead of the Boltzmann policy (Eq. 6)"),
+    "temperature": (0.0, "Boltzmann temperature T; 0 takes the scenario's learner.temperature"),
+    "checkpoint": ("", "save the learner here after each of its episodes and on shutdown"),
+    "resume_from": ("", "start from this saved learner instead of a fresh one"),
+    "diagnostics": (True, "publish TD error, V and net size after every update"),
+}
+
+
+@dataclass(frozen=True)
+class WorldSettings:
+    scenario: ScenarioConfig
+    mode: Mode
+    step_period_ns: int
+    rate_hz: float
+    action_timeout: float
+    start_timeout: float
+    max_missed: int
+
+
+@dataclass(frozen=True)
+class AgentSettings:
+    scenario: ScenarioConfig
+    index: int
+    learning: bool
+    greedy: bool
+    checkpoint: str
+    resume_from: str
+    diagnostics: bool
+
+
+def _declare(node: Node, params: dict[str, tuple[Any, str]]) -> dict[str, Any]:
+    values: dict[str, Any] = {}
+    for name, (default, description) in params.items():
+        descriptor = ParameterDescriptor(name=name, description=description, read_only=True)
+        try:
+            if isinstance(default, Parameter.Type):
+                descriptor.type = ParameterType.PARAMETER_STRING_ARRAY
+                node.declare_parameter(name, default, descriptor)
+                try:
+                    values[name] = list(node.get_parameter(name).value or [])
+                except ParameterUninitializedException:
+                    values[name] = []
+            else:
+                values[name] = node.declare_parameter(name, default, descriptor).value
+        except InvalidParameterTypeException as exc:
+            want = type(default).__name__
+            raise ConfigError(f"parameter {name}: must be of type {want} ({exc})") from None
+    return values
+
+
+def _scenario(values: dict[str, Any]) -> ScenarioConfig:
+    base = load_yaml(values["config"]) if values["config"] else get_scenario(values["scenario"])
+    overrides = [parse_override(o) for o in values["overrides"]]
+    if values["episodes"] < 0:
+        raise ConfigError(f"parameter episodes: must be >= 0, got {values['episodes']}")
+    if values["episodes"]:
+        overrides.append({"experiment": {"episodes": values["episodes"]}})
+    if values["seed"] < -1:
+        raise ConfigError(f"parameter seed: must be >= 0 (or -1), got {values['seed']}")
+    if values["seed"] >= 0:
+        overrides.append({"experiment": {"seed": values["seed"]}})
+    return apply_overrides(base, overrides) if overrides else base
+
+
+def _positive(name: str, value: float) -> None:
+    if not (math.isfinite(value) and value > 0):
+        raise ConfigError(f"parameter {name}: must be a number > 0, got {value!r}")
+
+
+def read_world_settings(node: Node) -> WorldSettings:
+    values = _declare(node, {**_SCENARIO_PARAMS, **_WORLD_PARAMS})
+    scenario = _scenario(values)
+    if values["mode"] not in ("lockstep", "realtime"):
+        raise ConfigError(f"parameter mode: must be lockstep or realtime, got {values['mode']!r}")
+    for name in ("step_period", "rate_hz", "action_timeout", "start_timeout"):
+        _positive(name, values[name])
+    if values["max_missed"] < 1:
+        raise ConfigError(f"parameter max_missed: must be >= 1, got {values['max_missed']}")
+    return WorldSettings(
+        scenario=scenario,
+        mode=values["mode"],
+        step_period_ns=round(values["step_period"] * 1e9),
+        rate_hz=values["rate_hz"],
+        action_timeout=values["action_timeout"],
+        start_timeout=values["start_timeout"],
+        max_missed=values["max_missed"],
+    )
+
+
+def read_agent_settings(node: Node, index: int) -> AgentSettings:
+    """``index`` names the node (agent_<i>), so it is given before any parameter is read."""
+    values = _declare(node, {**_SCENARIO_PARAMS, **_AGENT_PARAMS})
+    scenario = _scenario(values)
+    n = scenario.world.n_agents
+    if not 0 <= index < n:
+        raise ConfigError(f"index: must be 0..{n - 1} for {scenario.name}, got {index}")
+    if values["temperature"] < 0 or not math.isfinite(values["temperature"]):
+        raise ConfigError(f"parameter temperature: must be >= 0, got {values['temperature']!r}")
+    if values["temperature"] > 0:
+        scenario = apply_overrides(scenario, [{"learner": {"temperature": values["temperature"]}}])
+    return AgentSettings(
+        scenario=scenario,
+        index=index,
+        learning=values["learning"],
+        greedy=values["greedy"],
+        checkpoint=values["checkpoint"],
+        resume_from=values["resume_from"],
+        diagnostics=values["diagnostics"],
+    )

@@ -1,0 +1,140 @@
+"""Spinning the nodes: one node per process (the scripts), or all of them on one executor."""
+
+from __future__ import annotations
+
+import sys
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import rclpy
+from rclpy.context import Context
+from rclpy.exceptions import ParameterException
+from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from swarm_nf_ros.errors import SwarmNfError
+
+__all__ = ["InProcessRun", "make_executor", "run_in_process", "run_single_node", "spin_until"]
+
+EXIT_FAILED = 1
+EXIT_BAD_INPUT = 2
+LINGER_S = 5.0
+
+
+def make_executor(context: Context | None = None, kind: str = "events") -> Executor:
+    """``events``: rclpy's EventsExecutor (several times faster for lockstep traffic);
+    ``single``: the SingleThreadedExecutor."""
+    if kind == "events":
+        from rclpy.experimental import EventsExecutor
+
+        return EventsExecutor(context=context)
+    return SingleThreadedExecutor(context=context)
+
+
+def spin_until(
+    executor: Executor, predicate: Callable[[], bool], timeout_s: float | None = None
+) -> bool:
+    """Spin until ``predicate()`` holds or ``timeout_s`` passes; returns the predicate."""
+    deadline = None if timeout_s is None else time.monotonic() + timeout_s
+    while not predicate():
+        if deadline is not None and time.monotonic() >= deadline:
+            return False
+        executor.spin_once(timeout_sec=0.05)
+    return True
+
+
+def _bad_input(label: str, exc: BaseException) -> int:
+    print(f"ERROR: {label}: {exc}", file=sys.stderr)
+    return EXIT_BAD_INPUT
+
+
+def run_single_node(factory: Callable[[], Node], argv: Sequence[str], label: str) -> int:
+    """init / build / spin until the node is done / destroy / shutdown, as a script's main()."""
+    from swarm_nf_ros.ros.world_node import WorldNode
+
+    rclpy.init(args=list(argv))
+    node: Any = None
+    try:
+        try:
+            node = factory()
+        except (SwarmNfError, ParameterException) as exc:
+            return _bad_input(label, exc)
+        executor = make_executor()
+        executor.add_node(node)
+        try:
+            executor.spin_until_future_complete(node.done)
+            if isinstance(node, WorldNode):
+                # Let the agents hear the last event before the world's writers go away.
+                spin_until(executor, lambda: not node.agents_present(), LINGER_S)
+        except (KeyboardInterrupt, ExternalShutdownException):
+            if hasattr(node, "on_shutdown"):
+                node.on_shutdown()
+            return 130
+        error = node.done.result() if isinstance(node, WorldNode) else None
+        if error:
+            print(f"ERROR: {label}: {error}", file=sys.stderr)
+            return EXIT_FAILED
+        return 0
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+@dataclass
+class InProcessRun:
+    """The nodes of one run on one executor, in their own context."""
+
+    context: Context
+    executor: Executor
+    world: Any
+    agents: list[Any] = field(default_factory=list)
+
+    def finished(self) -> bool:
+        return self.world.done.done() and all(a.done.done() for a in self.agents)
+
+    def spin(self, timeout_s: float | None = None) -> bool:
+        return spin_until(self.executor, self.finished, timeout_s)
+
+    def close(self) -> None:
+        for node in [*self.agents, self.world]:
+            self.executor.remove_node(node)
+            node.destroy_node()
+        self.executor.shutdown()
+        rclpy.try_shutdown(context=self.context)
+
+
+def run_in_process(
+    params: Sequence[Parameter],
+    *,
+    domain_id: int,
+    agent_params: dict[int, Sequence[Parameter]] | None = None,
+    world_params: Sequence[Parameter] = (),
+    executor_kind: str = "events",
+) -> InProcessRun:
+    """Build the world and every agent in a fresh context on ``domain_id``; spin with
+    :meth:`InProcessRun.spin`. ``params`` go to every node (the shared ``/**`` keys)."""
+    from swarm_nf_ros.ros.agent_node import AgentNode
+    from swarm_nf_ros.ros.world_node import WorldNode
+
+    context = Context()
+    rclpy.init(context=context, domain_id=domain_id)
+    try:
+        world = WorldNode(context=context, parameter_overrides=[*params, *world_params])
+        agents = [
+            AgentNode(
+                i, context=context,
+                parameter_overrides=[*params, *(agent_params or {}).get(i, ())],
+            )
+            for i in range(world.n_agents)
+        ]
+    except BaseException:
+        rclpy.try_shutdown(context=context)
+        raise
+    executor = make_executor(context, executor_kind)
+    for node in [world, *agents]:
+        executor.add_node(node)
+    return InProcessRun(context, executor, world, agents)
