@@ -6,7 +6,7 @@ setup(
     name=package_name,
     version="0.1.0",
     packages=find_packages(include=[package_name, f"{package_name}.*"]),
-    package_data={package_name: ["py.typed"]},
+    package_data={package_name: ["py.typed", "ros/data/*.xml"]},
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{package_name}"]),
         (f"share/{package_name}", ["package.xml"]),
@@ -25,6 +25,8 @@ setup(
     entry_points={
         "console_scripts": [
             "swarm-nf = swarm_nf_ros.cli:main",
+            "world_node = swarm_nf_ros.ros.world_node:script",
+            "agent_node = swarm_nf_ros.ros.agent_node:script",
         ],
     },
 )

@@ -1,4 +1,4 @@
-"""``swarm-nf``: train headless, list scenarios.
+"""``swarm-nf``: train headless, run the ROS 2 nodes, list scenarios.
 
 Every command is a plain function returning an exit code; bad input prints one ``ERROR:`` line
 and returns 2.
@@ -101,6 +101,34 @@ def cmd_train(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_run(args: argparse.Namespace) -> int:
+    from swarm_nf_ros.ros.launch import LaunchOptions, launch
+
+    overrides = _experiment_overrides(args)
+    scenario = load_scenario(args.scenario, args.config, overrides)
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    out = Path(args.out) if args.out else Path("out") / f"run-{scenario.name}-{stamp}"
+    if (out / "run.json").exists():
+        raise SwarmNfError(f"{out / 'run.json'} exists already, not overwriting")
+    _writable_dir(out)
+    world_params: dict[str, Any] = {}
+    if args.mode:
+        world_params["mode"] = args.mode
+    if args.action_timeout is not None:
+        world_params["action_timeout"] = args.action_timeout
+    opts = LaunchOptions(
+        scenario=scenario,
+        scenario_name=None if args.config else (args.scenario or "paper-b-swarm"),
+        config=args.config,
+        overrides=tuple(args.set),
+        out_dir=out,
+        in_process=args.in_process,
+        progress=not args.quiet,
+        world_params=world_params,
+    )
+    return launch(opts)
+
+
 def cmd_scenarios(_args: argparse.Namespace) -> int:
     width = max(len(n) for n in SCENARIOS)
     for name, s in SCENARIOS.items():
@@ -123,6 +151,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-plots", action="store_true", help="write results.json only")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_train)
+
+    p = sub.add_parser(
+        "run", help="run the ROS 2 system: the world node and one node per agent, in lockstep"
+    )
+    _add_scenario_args(p)
+    p.add_argument("--in-process", action="store_true",
+                   help="all nodes on one executor in this process (default: one process each)")
+    p.add_argument("--out", metavar="DIR", help="logs, learners, run.json (default out/run-...)")
+    p.add_argument("--mode", choices=["lockstep", "realtime"], help="world stepping mode")
+    p.add_argument("--action-timeout", type=float, metavar="S",
+                   help="seconds before a missing action counts as stay")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_run)
 
     p = sub.add_parser("scenarios", help="list the presets")
     p.set_defaults(func=cmd_scenarios)

@@ -154,6 +154,12 @@ class AgentNode(Node):
             )
         )
 
+    error: str | None = None
+    """An agent never fails a run by itself; the world reports lost agents."""
+
+    def ready_to_exit(self) -> bool:
+        return True
+
     def on_shutdown(self) -> None:
         """Ctrl-C or SIGTERM: keep what was learned."""
         self._save()
@@ -163,7 +169,7 @@ class AgentNode(Node):
             self.learner.save(self.settings.checkpoint)
 
 
-def main(argv: Sequence[str] | None = None) -> int:
+def main(argv: Sequence[str] | None = None, *, hard_exit: bool = False) -> int:
     from swarm_nf_ros.ros.runtime import run_single_node
 
     argv = list(sys.argv if argv is None else argv)
@@ -174,9 +180,19 @@ def main(argv: Sequence[str] | None = None) -> int:
         description="One agent with its own fuzzy actor-critic. ROS parameters after --ros-args.",
     )
     parser.add_argument("--index", type=int, required=True, help="agent index i (node agent_<i>)")
-    args = parser.parse_args(remove_ros_args(args=argv)[1:])
-    return run_single_node(lambda: AgentNode(args.index), argv, f"agent_{args.index}")
+    try:
+        args = parser.parse_args(remove_ros_args(args=argv)[1:])
+    except SystemExit as exc:
+        return int(exc.code or 0)
+    return run_single_node(
+        lambda: AgentNode(args.index), argv, f"agent_{args.index}", hard_exit=hard_exit
+    )
+
+
+def script() -> None:
+    """The console script: a process of its own, ended without DDS teardown."""
+    sys.exit(main(hard_exit=True))
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    script()

@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import os
 import sys
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
 from dataclasses import dataclass, field
-from typing import Any
+import typing
+from typing import Any, Protocol
 
 import rclpy
 from rclpy.context import Context
@@ -14,6 +17,7 @@ from rclpy.exceptions import ParameterException
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.task import Future
 
 from swarm_nf_ros.errors import SwarmNfError
 
@@ -24,9 +28,10 @@ EXIT_BAD_INPUT = 2
 LINGER_S = 5.0
 
 
-def make_executor(context: Context | None = None, kind: str = "events") -> Executor:
+def make_executor(context: Context | None = None, kind: str | None = None) -> Executor:
     """``events``: rclpy's EventsExecutor (several times faster for lockstep traffic);
-    ``single``: the SingleThreadedExecutor."""
+    ``single``: the SingleThreadedExecutor. Default: $SWARM_NF_EXECUTOR, else ``events``."""
+    kind = kind or os.environ.get("SWARM_NF_EXECUTOR", "events")
     if kind == "events":
         from rclpy.experimental import EventsExecutor
 
@@ -46,40 +51,77 @@ def spin_until(
     return True
 
 
+DISCOVERY_PROFILE = Path(__file__).parent / "data" / "fastdds_discovery.xml"
+
+
+def use_fast_discovery(env: dict[str, str] | None = None) -> None:
+    """Point Fast DDS at our discovery profile unless the user chose one (before rclpy.init)."""
+    target = os.environ if env is None else env
+    target.setdefault("FASTRTPS_DEFAULT_PROFILES_FILE", str(DISCOVERY_PROFILE))
+
+
 def _bad_input(label: str, exc: BaseException) -> int:
     print(f"ERROR: {label}: {exc}", file=sys.stderr)
     return EXIT_BAD_INPUT
 
 
-def run_single_node(factory: Callable[[], Node], argv: Sequence[str], label: str) -> int:
-    """init / build / spin until the node is done / destroy / shutdown, as a script's main()."""
-    from swarm_nf_ros.ros.world_node import WorldNode
+def run_single_node(
+    factory: Callable[[], Any], argv: Sequence[str], label: str, *, hard_exit: bool = False
+) -> int:
+    """init / build / spin until the node is done / destroy / shutdown, as a script's main().
 
+    ``hard_exit`` ends the process with ``os._exit`` once the work is saved and the output
+    flushed, skipping the node's DDS teardown: Fast DDS 2.14 can busy-spin forever in
+    ``destroy_node`` when a peer process exits at the same moment (seen in about 1 of 20
+    two-process runs), and a process that is about to end loses nothing by not tearing down.
+    """
+    code = _run_single_node(factory, argv, label, destroy=not hard_exit)
+    if hard_exit:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+    return code
+
+
+class RunnableNode(Protocol):
+    """What the scripts need of a node: the world and the agent both provide it."""
+
+    done: Future
+    error: str | None
+
+    def ready_to_exit(self) -> bool: ...
+
+    def on_shutdown(self) -> None: ...
+
+    def destroy_node(self) -> None: ...
+
+
+def _run_single_node(
+    factory: Callable[[], Any], argv: Sequence[str], label: str, destroy: bool
+) -> int:
+    use_fast_discovery()
     rclpy.init(args=list(argv))
-    node: Any = None
+    node: RunnableNode | None = None
     try:
         try:
             node = factory()
         except (SwarmNfError, ParameterException) as exc:
             return _bad_input(label, exc)
         executor = make_executor()
-        executor.add_node(node)
+        executor.add_node(typing.cast(Node, node))
         try:
-            executor.spin_until_future_complete(node.done)
-            if isinstance(node, WorldNode):
-                # Let the agents hear the last event before the world's writers go away.
-                spin_until(executor, lambda: not node.agents_present(), LINGER_S)
+            spin_until(executor, node.done.done)
+            # e.g. the world lets the agents hear the last event before its writers go away.
+            spin_until(executor, node.ready_to_exit, LINGER_S)
         except (KeyboardInterrupt, ExternalShutdownException):
-            if hasattr(node, "on_shutdown"):
-                node.on_shutdown()
+            node.on_shutdown()
             return 130
-        error = node.done.result() if isinstance(node, WorldNode) else None
-        if error:
-            print(f"ERROR: {label}: {error}", file=sys.stderr)
+        if node.error:
+            print(f"ERROR: {label}: {node.error}", file=sys.stderr)
             return EXIT_FAILED
         return 0
     finally:
-        if node is not None:
+        if node is not None and destroy:
             node.destroy_node()
         rclpy.try_shutdown()
 
@@ -111,9 +153,9 @@ def run_in_process(
     params: Sequence[Parameter],
     *,
     domain_id: int,
-    agent_params: dict[int, Sequence[Parameter]] | None = None,
+    agent_params: Mapping[int, Sequence[Parameter]] | None = None,
     world_params: Sequence[Parameter] = (),
-    executor_kind: str = "events",
+    executor_kind: str | None = None,
 ) -> InProcessRun:
     """Build the world and every agent in a fresh context on ``domain_id``; spin with
     :meth:`InProcessRun.spin`. ``params`` go to every node (the shared ``/**`` keys)."""

@@ -10,6 +10,7 @@ report. In ``mode: realtime`` the world steps at ``rate_hz`` with each agent's l
 
 from __future__ import annotations
 
+import argparse
 import sys
 import time
 from collections.abc import Sequence
@@ -132,6 +133,13 @@ class WorldNode(Node):
     def agents_present(self) -> bool:
         """Any agent still has its action publisher in the graph."""
         return any(self.count_publishers(action_topic(i)) for i in range(self.n_agents))
+
+    def ready_to_exit(self) -> bool:
+        """After the run: once the agents have heard the end and left."""
+        return not self.agents_present()
+
+    def on_shutdown(self) -> None:
+        """Ctrl-C or SIGTERM: nothing to save; the episode events already went out."""
 
     def _tick(self) -> None:
         if self._phase == "waiting":
@@ -281,12 +289,28 @@ class WorldNode(Node):
             self.done.set_result(error)
 
 
-def main(argv: Sequence[str] | None = None) -> int:
+def main(argv: Sequence[str] | None = None, *, hard_exit: bool = False) -> int:
     from swarm_nf_ros.ros.runtime import run_single_node
 
+    from rclpy.utilities import remove_ros_args
+
     argv = list(sys.argv if argv is None else argv)
-    return run_single_node(WorldNode, argv, "world")
+    parser = argparse.ArgumentParser(
+        prog="world_node",
+        description="The arena, rewards and sim time. ROS parameters after --ros-args "
+        "(-p scenario:=paper-a, --params-file FILE); see the README.",
+    )
+    try:
+        parser.parse_args(remove_ros_args(args=argv)[1:])
+    except SystemExit as exc:
+        return int(exc.code or 0)
+    return run_single_node(WorldNode, argv, "world", hard_exit=hard_exit)
+
+
+def script() -> None:
+    """The console script: a process of its own, ended without DDS teardown."""
+    sys.exit(main(hard_exit=True))
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    script()

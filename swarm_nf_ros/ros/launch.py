@@ -1,0 +1,349 @@
+"""``swarm-nf run``: the world and N agent nodes, as separate processes or on one executor.
+
+There is no ``ros2 launch`` in the PyPI wheels, so this is the launcher: it writes one
+``--params-file`` with the shared ``/**`` keys, starts ``world_node`` and every ``agent_node``,
+follows the episode events for a progress bar, stops every child cleanly on Ctrl-C and reports
+each node's exit status.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from swarm_nf_ros.config import ScenarioConfig
+from swarm_nf_ros.errors import SwarmNfError
+
+__all__ = ["LaunchOptions", "launch", "pick_free_domain"]
+
+_STOP_GRACE_S = 10.0
+
+
+@dataclass(frozen=True)
+class LaunchOptions:
+    scenario: ScenarioConfig
+    scenario_name: str | None
+    """The preset name, or None when ``config`` is given."""
+    config: str | None
+    overrides: tuple[str, ...]
+    out_dir: Path
+    in_process: bool = False
+    progress: bool = True
+    world_params: dict[str, Any] = field(default_factory=dict)
+    agent_params: dict[str, Any] = field(default_factory=dict)
+
+
+def _probe_domain(domain_id: int, wait_s: float) -> bool:
+    """True if nothing else is talking on ``domain_id`` (seen from this machine)."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.node import Node
+
+    context = Context()
+    rclpy.init(context=context, domain_id=domain_id)
+    try:
+        node = Node("swarm_nf_domain_probe", context=context)
+        deadline = time.monotonic() + wait_s
+        others: list[tuple[str, str]] = []
+        while time.monotonic() < deadline and not others:
+            time.sleep(0.05)  # discovery runs in rmw's own threads; nothing to spin here
+            others = [
+                n for n in node.get_node_names_and_namespaces() if n[0] != "swarm_nf_domain_probe"
+            ]
+        node.destroy_node()
+        return not others
+    finally:
+        rclpy.try_shutdown(context=context)
+
+
+def pick_free_domain(rng: random.Random | None = None, wait_s: float = 0.3) -> int:
+    """A domain id in 1..100 on which no node is seen."""
+    rng = rng or random.Random()
+    for domain_id in rng.sample(range(1, 101), 8):
+        if _probe_domain(domain_id, wait_s):
+            return domain_id
+    raise SwarmNfError("no free ROS domain id found in 8 tries; set ROS_DOMAIN_ID")
+
+
+def _shared_params(opts: LaunchOptions) -> dict[str, Any]:
+    exp = opts.scenario.experiment
+    params: dict[str, Any] = {"episodes": exp.episodes, "seed": exp.seed}
+    if opts.config:
+        params["config"] = str(Path(opts.config).resolve())
+    else:
+        params["scenario"] = opts.scenario_name or opts.scenario.name
+    if opts.overrides:
+        params["overrides"] = list(opts.overrides)
+    return params
+
+
+def _write_params_file(opts: LaunchOptions, path: Path) -> None:
+    doc = {
+        "/**": {"ros__parameters": _shared_params(opts)},
+        "/world": {"ros__parameters": dict(opts.world_params)},
+    }
+    for i in range(opts.scenario.world.n_agents):
+        agent = {"checkpoint": str((opts.out_dir / "learners" / f"agent_{i}.npz").resolve())}
+        agent.update(opts.agent_params)
+        doc[f"/agent_{i}/agent_{i}"] = {"ros__parameters": agent}
+    doc = {k: v for k, v in doc.items() if v["ros__parameters"]}
+    path.write_text(yaml.safe_dump(doc, sort_keys=False))
+
+
+class _Monitor:
+    """Follows /swarm/episode in its own context: progress and the run's record."""
+
+    def __init__(
+        self, domain_id: int, episodes: int, progress: bool, name: str, run: Any = None
+    ) -> None:
+        """Its own context and executor, or those of an in-process ``run``."""
+        import rclpy
+        from diagnostic_msgs.msg import DiagnosticArray
+        from rclpy.context import Context
+        from rclpy.node import Node
+
+        from swarm_nf_ros.ros.runtime import make_executor
+        from swarm_nf_ros.ros.topics import EPISODE, EVENT_QOS
+
+        self._owns_context = run is None
+        if run is None:
+            self.context = Context()
+            rclpy.init(context=self.context, domain_id=domain_id)
+        else:
+            self.context = run.context
+        self.node = Node("swarm_nf_monitor", context=self.context)
+        self.node.create_subscription(DiagnosticArray, EPISODE, self._on_event, EVENT_QOS)
+        self.executor = make_executor(self.context) if run is None else run.executor
+        self.executor.add_node(self.node)
+        self.records: list[dict[str, str]] = []
+        self.final: tuple[str, dict[str, str]] | None = None
+        self.first_step_at: float | None = None
+        self.bar: Any = None
+        if progress:
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=episodes, desc=name, unit="ep", dynamic_ncols=True)
+
+    def _on_event(self, msg: Any) -> None:
+        from swarm_nf_ros.ros.convert import event_from_msg
+
+        _, kind, values = event_from_msg(msg)
+        if kind == "start" and self.first_step_at is None:
+            self.first_step_at = time.monotonic()
+        elif kind == "end":
+            self.records.append(values)
+            if self.bar is not None:
+                self.bar.update(1)
+                self.bar.set_postfix(steps=values.get("steps"), refresh=False)
+        elif kind in ("finished", "aborted"):
+            self.final = (kind, values)
+
+    def spin_once(self, timeout_s: float) -> None:
+        self.executor.spin_once(timeout_sec=timeout_s)
+
+    def close(self) -> None:
+        import rclpy
+
+        if self.bar is not None:
+            self.bar.close()
+        self.executor.remove_node(self.node)
+        self.node.destroy_node()
+        if self._owns_context:
+            self.executor.shutdown()
+            rclpy.try_shutdown(context=self.context)
+
+
+def _describe_exit(code: int | None) -> str:
+    if code is None:
+        return "still running"
+    if code < 0:
+        try:
+            return f"killed by {signal.Signals(-code).name}"
+        except ValueError:
+            return f"killed by signal {-code}"
+    return f"exit {code}"
+
+
+def _stop(procs: dict[str, subprocess.Popen[bytes]]) -> None:
+    for p in procs.values():
+        if p.poll() is None:
+            p.send_signal(signal.SIGINT)
+    deadline = time.monotonic() + _STOP_GRACE_S
+    for p in procs.values():
+        try:
+            p.wait(timeout=max(0.1, deadline - time.monotonic()))
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait()
+
+
+def _launch_processes(opts: LaunchOptions, env: dict[str, str], domain_id: int) -> int:
+    logs = opts.out_dir / "logs"
+    logs.mkdir(parents=True, exist_ok=True)
+    params_file = opts.out_dir / "params.yaml"
+    _write_params_file(opts, params_file)
+    ros_args = ["--ros-args", "--params-file", str(params_file)]
+    commands = {"world": [sys.executable, "-m", "swarm_nf_ros.ros.world_node", *ros_args]}
+    for i in range(opts.scenario.world.n_agents):
+        commands[f"agent_{i}"] = [
+            sys.executable, "-m", "swarm_nf_ros.ros.agent_node", "--index", str(i), *ros_args,
+        ]
+    t0 = time.monotonic()
+    monitor = _Monitor(domain_id, opts.scenario.experiment.episodes, opts.progress,
+                       opts.scenario.name)
+    procs: dict[str, subprocess.Popen[bytes]] = {}
+    interrupted = False
+    try:
+        for name, cmd in commands.items():
+            with open(logs / f"{name}.log", "wb") as log:
+                procs[name] = subprocess.Popen(
+                    cmd, env=env, stdout=log, stderr=subprocess.STDOUT,
+                    preexec_fn=_die_with_parent,
+                )
+        while procs["world"].poll() is None:
+            monitor.spin_once(0.1)
+        deadline = time.monotonic() + _STOP_GRACE_S
+        while any(p.poll() is None for p in procs.values()) and time.monotonic() < deadline:
+            monitor.spin_once(0.1)
+    except KeyboardInterrupt:
+        interrupted = True
+    finally:
+        _stop(procs)
+        monitor.close()
+    codes = {name: p.returncode for name, p in procs.items()}
+    return _report(opts, monitor, codes, domain_id, t0, interrupted)
+
+
+def _launch_in_process(opts: LaunchOptions, domain_id: int) -> int:
+    from rclpy.parameter import Parameter
+
+    from swarm_nf_ros.ros.runtime import run_in_process, spin_until
+
+    def as_params(values: dict[str, Any]) -> list[Parameter]:
+        return [Parameter(k, value=v) for k, v in values.items()]
+
+    agent_params = {
+        i: as_params({"checkpoint": str(opts.out_dir / "learners" / f"agent_{i}.npz"),
+                      **opts.agent_params})
+        for i in range(opts.scenario.world.n_agents)
+    }
+    t0 = time.monotonic()
+    run = run_in_process(
+        as_params(_shared_params(opts)), domain_id=domain_id,
+        agent_params=agent_params, world_params=as_params(opts.world_params),
+    )
+    monitor = _Monitor(domain_id, opts.scenario.experiment.episodes, opts.progress,
+                       opts.scenario.name, run)
+    interrupted = False
+    try:
+        run.spin()
+        spin_until(run.executor, lambda: monitor.final is not None, 2.0)  # the last events
+    except KeyboardInterrupt:
+        interrupted = True
+        for agent in run.agents:
+            agent.on_shutdown()
+    finally:
+        monitor.close()
+        run.close()
+    codes = {"world": 1 if run.world.error else 0,
+             **{f"agent_{a.index}": 0 for a in run.agents}}
+    return _report(opts, monitor, codes, domain_id, t0, interrupted)
+
+
+def _report(
+    opts: LaunchOptions,
+    monitor: _Monitor,
+    codes: Mapping[str, int | None],
+    domain_id: int,
+    t0: float,
+    interrupted: bool,
+) -> int:
+    final_kind, final = monitor.final or ("none", {})
+    episodes = [
+        {"episode": int(r["episode"]), "steps": int(r["steps"]),
+         "capped": r["capped"] == "True", "timeouts": int(r["timeouts"])}
+        for r in monitor.records
+    ]
+    wall_s = round(time.monotonic() - t0, 3)
+    record: dict[str, Any] = {
+        "scenario": opts.scenario.name,
+        "mode": "in-process" if opts.in_process else "processes",
+        "domain_id": domain_id,
+        "episodes": episodes,
+        "end": final_kind,
+        "error": final.get("error"),
+        "startup_s": None if monitor.first_step_at is None else round(monitor.first_step_at - t0, 3),
+        "wall_s": wall_s,
+        "exit": codes,
+    }
+    (opts.out_dir / "run.json").write_text(json.dumps(record, indent=1))
+    failed = {n: c for n, c in codes.items() if c != 0}
+    steps = [e["steps"] for e in episodes]
+    print(f"{len(steps)} episode(s) in {wall_s:.1f} s; last steps: {steps[-5:]}")
+    print(f"wrote {opts.out_dir / 'run.json'}")
+    if interrupted:
+        print("ERROR: interrupted; every node was stopped", file=sys.stderr)
+        return 130
+    if record["error"]:
+        print(f"ERROR: world: {record['error']}", file=sys.stderr)
+    for name, code in failed.items():
+        print(f"ERROR: {name} failed ({_describe_exit(code)}); log: "
+              f"{opts.out_dir / 'logs' / (name + '.log')}", file=sys.stderr)
+    return 1 if failed or record["error"] else 0
+
+
+def launch(opts: LaunchOptions) -> int:
+    """Run the nodes; 0 when every node finished cleanly."""
+    from swarm_nf_ros.ros.runtime import use_fast_discovery
+
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    use_fast_discovery()
+    env = dict(os.environ)
+    if env.get("ROS_DOMAIN_ID"):
+        try:
+            domain_id = int(env["ROS_DOMAIN_ID"])
+        except ValueError:
+            raise SwarmNfError(f"ROS_DOMAIN_ID: not an integer: {env['ROS_DOMAIN_ID']!r}") from None
+    else:
+        domain_id = pick_free_domain()
+    env["ROS_DOMAIN_ID"] = str(domain_id)
+    opts.out_dir.mkdir(parents=True, exist_ok=True)
+    exp = opts.scenario.experiment
+    print(
+        f"{opts.scenario.name}: world + {opts.scenario.world.n_agents} agent node(s) "
+        f"{'in one process' if opts.in_process else 'as processes'}, {exp.episodes} episodes, "
+        f"seed {exp.seed}, ROS_DOMAIN_ID={domain_id}"
+    )
+    previous = signal.signal(signal.SIGTERM, _terminate_as_interrupt)
+    try:
+        if opts.in_process:
+            return _launch_in_process(opts, domain_id)
+        return _launch_processes(opts, env, domain_id)
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _terminate_as_interrupt(_signum: int, _frame: Any) -> None:
+    """SIGTERM stops a run the way Ctrl-C does: every child is stopped, the report written."""
+    raise KeyboardInterrupt
+
+
+def _die_with_parent() -> None:
+    """In the child: get SIGTERM if the launcher dies, so no node outlives its run (Linux)."""
+    import ctypes
+
+    try:
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+    except OSError:
+        pass

@@ -1,0 +1,105 @@
+"""`swarm-nf run`: real processes (and one executor) against the headless runner."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.context import Context
+from rclpy.node import Node
+
+from swarm_nf_ros.cli import main
+from swarm_nf_ros.ros.convert import event_from_msg
+from swarm_nf_ros.ros.runtime import make_executor, spin_until
+from swarm_nf_ros.ros.topics import EPISODE, EVENT_QOS
+
+
+def _learner_arrays(path: Path) -> dict[str, np.ndarray]:
+    with np.load(path) as data:
+        return {k: data[k] for k in data.files if k != "meta"}
+
+
+@pytest.mark.parametrize("scenario", ["paper-a", "paper-b-swarm"])
+def test_ros_runs_equal_the_headless_runner(scenario, domain_id, tmp_path, monkeypatch):
+    episodes, seed = 30, 11
+    common = ["--scenario", scenario, "--episodes", str(episodes), "--seed", str(seed),
+              "--set", "world.max_steps=300"]
+    assert main(["train", *common, "--runs", "1", "--out", str(tmp_path / "train"),
+                 "--no-plots", "--quiet"]) == 0
+    headless = json.loads((tmp_path / "train" / "results.json").read_text())["runs"][0]
+
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain_id))
+    for mode, extra in (("processes", []), ("in-process", ["--in-process"])):
+        out = tmp_path / mode
+        assert main(["run", *common, "--out", str(out), "--quiet", *extra]) == 0, mode
+        record = json.loads((out / "run.json").read_text())
+        assert [e["steps"] for e in record["episodes"]] == headless["episode_steps"], mode
+        assert all(e["timeouts"] == 0 for e in record["episodes"])
+        for i in range(len(headless["greedy_steps"])):
+            ros = _learner_arrays(out / "learners" / f"agent_{i}.npz")
+            ref = _learner_arrays(tmp_path / "train" / "learners" / "run_0" / f"agent_{i}.npz")
+            assert ros.keys() == ref.keys()
+            for key in ref:
+                np.testing.assert_array_equal(ros[key], ref[key], err_msg=f"{mode} agent {i} {key}")
+
+
+def _children(pid: int) -> list[int]:
+    out = []
+    for task in Path(f"/proc/{pid}/task").iterdir():
+        out += [int(c) for c in (task / "children").read_text().split()]
+    return out
+
+
+def test_killing_an_agent_process_ends_the_run_with_a_report(domain_id, tmp_path):
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id))
+    out = tmp_path / "run"
+    launcher = subprocess.Popen(
+        [sys.executable, "-m", "swarm_nf_ros.cli", "run", "--scenario", "paper-b-individual",
+         "--episodes", "200", "--set", "world.max_steps=400", "--action-timeout", "0.5",
+         "--out", str(out), "--quiet"],
+        env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )
+    context = Context()
+    rclpy.init(context=context, domain_id=domain_id)
+    ends = []
+    try:
+        node = Node("test_watcher", context=context)
+        node.create_subscription(
+            DiagnosticArray, EPISODE, lambda m: ends.append(event_from_msg(m)[1]), EVENT_QOS
+        )
+        executor = make_executor(context)
+        executor.add_node(node)
+        assert spin_until(executor, lambda: "end" in ends, 60), "no episode ended within 60 s"
+        victim = next(
+            c for c in _children(launcher.pid)
+            if "--index\x001" in Path(f"/proc/{c}/cmdline").read_text()
+        )
+        os.kill(victim, signal.SIGKILL)
+        stdout, stderr = launcher.communicate(timeout=60)
+        node.destroy_node()
+        executor.shutdown()
+    finally:
+        if launcher.poll() is None:
+            launcher.kill()
+        rclpy.try_shutdown(context=context)
+    assert launcher.returncode == 1
+    assert "ERROR: world: agent_1 lost: no action for 3 steps in a row" in stderr
+    assert "ERROR: agent_1 failed (killed by SIGKILL)" in stderr
+    record = json.loads((out / "run.json").read_text())
+    assert record["end"] == "aborted" and len(record["episodes"]) >= 1
+    assert record["exit"]["world"] == 1 and record["exit"]["agent_0"] == 0
+    # What was learned before the kill is on disk.
+    assert (out / "learners" / "agent_1.npz").is_file()
+
+
+def test_run_with_bad_input_is_one_line(capsys):
+    assert main(["run", "--scenario", "nope"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "unknown scenario 'nope'" in err[0]
