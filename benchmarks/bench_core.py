@@ -47,9 +47,14 @@ def _walk(side: int, n: int, seed: int) -> list[tuple[float, float]]:
     return out
 
 
-def windowed_step_cost(k: int, steps: int) -> tuple[int, float]:
+def windowed_step_cost(k: int, steps: int, jitter: float = 0.0) -> tuple[int, float]:
+    """``jitter`` > 0 moves every input off the grid by up to that much (still covered, so the
+    net does not grow): each input is new, and no step is served from the memo."""
     learner, side = _learner_with_rules(k)
     path = _walk(side, steps, 1)
+    if jitter:
+        noise = np.random.default_rng(3).uniform(-jitter, jitter, (len(path), 2))
+        path = [(x + float(dx), y + float(dy)) for (x, y), (dx, dy) in zip(path, noise)]
     learner.reset(path[0])
     t0 = time.perf_counter()
     for x in path[1:]:
@@ -90,17 +95,24 @@ def main(argv: list[str] | None = None) -> int:
 
     print(f"python {sys.version.split()[0]}, numpy {np.__version__}, {os.cpu_count()} cores")
     print("\n1. cost of one learner step (act + update) against the rule count")
-    print(f"{'rules':>7} {'windowed us':>12} {'naive us':>10} {'naive/windowed':>15}")
+    print("(windowed: as on the grid, inputs repeat; new inputs: every input off-grid and unseen,"
+          " so the window is evaluated each step)")
+    print(f"{'rules':>7} {'windowed us':>12} {'new inputs us':>14} {'naive us':>10} "
+          f"{'naive/windowed':>15}")
     costs = {}
+    fresh_costs = {}
     for k in (10, 30, 100, 300, 1000, 3000):
         # Best of several interleaved repeats: the figure least disturbed by other load.
         runs = [windowed_step_cost(k, args.steps) for _ in range(args.repeats)]
         rules, cost = runs[0][0], min(c for _, c in runs)
+        fresh = min(windowed_step_cost(k, args.steps, 0.05)[1] for _ in range(args.repeats))
         naive = min(naive_step_cost(k, max(1000, args.steps // 20)) for _ in range(args.repeats))
         costs[k] = cost
-        print(f"{rules:>7} {cost * 1e6:>12.2f} {naive * 1e6:>10.2f} {naive / cost:>15.1f}")
+        fresh_costs[k] = fresh
+        print(f"{rules:>7} {cost * 1e6:>12.2f} {fresh * 1e6:>14.2f} {naive * 1e6:>10.2f} "
+              f"{naive / cost:>15.1f}")
     print(f"windowed cost ratio, 3000 rules / 10 rules: {costs[3000] / costs[10]:.2f}"
-          " (target <= 1.2)")
+          f" (new inputs: {fresh_costs[3000] / fresh_costs[10]:.2f}; target <= 1.2)")
 
     print("\n2. throughput")
     _, cost = windowed_step_cost(1296, args.steps)

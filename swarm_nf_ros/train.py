@@ -294,10 +294,11 @@ def train(
 
             runs = [train_run(scenario, r, out_dir, tick) for r in range(exp.runs)]
         else:
-            counter = mp.get_context("fork").Value("l", 0)
-            with cf.ProcessPoolExecutor(
-                workers, mp.get_context("fork"), _init_worker, (counter,)
-            ) as pool:
+            # forkserver, not fork: the caller may hold DDS threads (rclpy), which a fork copies
+            # in whatever state they are in.
+            ctx = mp.get_context("forkserver")
+            counter = ctx.Value("l", 0)
+            with cf.ProcessPoolExecutor(workers, ctx, _init_worker, (counter,)) as pool:
                 futures = [pool.submit(_worker, scenario, r, out_dir) for r in range(exp.runs)]
                 pending = set(futures)
                 done_before = 0

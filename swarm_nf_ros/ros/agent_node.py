@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import time
 from collections import deque
 from collections.abc import Sequence
 from typing import Any
@@ -30,6 +31,7 @@ from swarm_nf_ros.seeding import agent_rng
 __all__ = ["AgentNode", "main"]
 
 _MAX_UNPAIRED_POSES = 256
+_ACK_GRACE_S = 0.3
 
 
 class AgentNode(Node):
@@ -67,6 +69,7 @@ class AgentNode(Node):
         self._in_episode = False
         self._rewards: deque[tuple[int, float, Status, int]] = deque()
         self._poses: dict[int, tuple[float, float]] = {}
+        self._done_at: float | None = None
 
         self._action_pub = self.create_publisher(TwistStamped, "action", STEP_QOS)
         self._diag_pub = (
@@ -131,10 +134,11 @@ class AgentNode(Node):
         if not self._in_episode:
             return  # joined mid-episode: wait for the next start
         learner.update(reward, x, status is Status.ARRIVED)
-        self._publish_diagnostics(ns)
         if status is Status.TRAVELLING:
-            self._act(ns)
+            self._act(ns)  # first: the world is waiting for it
+            self._publish_diagnostics(ns)
         else:
+            self._publish_diagnostics(ns)
             self._in_episode = False
             self.episodes_done += 1
             self._save()
@@ -158,7 +162,11 @@ class AgentNode(Node):
     """An agent never fails a run by itself; the world reports lost agents."""
 
     def ready_to_exit(self) -> bool:
-        return True
+        """A moment after the end, so that DDS acknowledges what this reader received and the
+        world need not wait for a reader that is gone."""
+        if self._done_at is None:
+            self._done_at = time.monotonic()
+        return time.monotonic() - self._done_at >= _ACK_GRACE_S
 
     def on_shutdown(self) -> None:
         """Ctrl-C or SIGTERM: keep what was learned."""

@@ -129,6 +129,7 @@ class _Monitor:
         self.records: list[dict[str, str]] = []
         self.final: tuple[str, dict[str, str]] | None = None
         self.first_step_at: float | None = None
+        self.final_at: float | None = None
         self.bar: Any = None
         if progress:
             from tqdm import tqdm
@@ -148,6 +149,7 @@ class _Monitor:
                 self.bar.set_postfix(steps=values.get("steps"), refresh=False)
         elif kind in ("finished", "aborted"):
             self.final = (kind, values)
+            self.final_at = time.monotonic()
 
     def spin_once(self, timeout_s: float) -> None:
         self.executor.spin_once(timeout_sec=timeout_s)
@@ -261,6 +263,14 @@ def _launch_in_process(opts: LaunchOptions, domain_id: int) -> int:
     return _report(opts, monitor, codes, domain_id, t0, interrupted)
 
 
+def _rate(episodes: list[dict[str, Any]], monitor: _Monitor) -> float | None:
+    """Lockstep steps per wall second, from the first episode start to the end event."""
+    if monitor.first_step_at is None or monitor.final_at is None:
+        return None
+    elapsed = monitor.final_at - monitor.first_step_at
+    return round(sum(e["steps"] for e in episodes) / elapsed, 1) if elapsed > 0 else None
+
+
 def _report(
     opts: LaunchOptions,
     monitor: _Monitor,
@@ -285,6 +295,7 @@ def _report(
         "error": final.get("error"),
         "startup_s": None if monitor.first_step_at is None else round(monitor.first_step_at - t0, 3),
         "wall_s": wall_s,
+        "steps_per_s": _rate(episodes, monitor),
         "exit": codes,
     }
     (opts.out_dir / "run.json").write_text(json.dumps(record, indent=1))

@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseArray, TwistStamped, Vector3Stamped
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.task import Future
@@ -135,8 +136,8 @@ class WorldNode(Node):
         return any(self.count_publishers(action_topic(i)) for i in range(self.n_agents))
 
     def ready_to_exit(self) -> bool:
-        """After the run: once the agents have heard the end and left."""
-        return not self.agents_present()
+        """After the run: once every reader has acknowledged the last episode event."""
+        return bool(self._event_pub.wait_for_all_acked(Duration(nanoseconds=20_000_000)))
 
     def on_shutdown(self) -> None:
         """Ctrl-C or SIGTERM: nothing to save; the episode events already went out."""
@@ -229,6 +230,7 @@ class WorldNode(Node):
         _obs, rewards, terms, truncs, _ = env.step(self._actions)
         self._t += 1
         ns = self._ns()
+        arrived = []
         for name, r in rewards.items():
             i = self.names.index(name)
             status = (
@@ -238,10 +240,11 @@ class WorldNode(Node):
             )
             self._reward_pubs[i].publish(convert.reward_msg(ns, r, status, self._episode))
             if terms[name]:
-                self._arrivals[i] = env.step_count
-                self._event("arrival", {"episode": self._episode, "agent": i,
-                                        "step": env.step_count})
+                arrived.append(i)
         self._publish_state(ns)
+        for i in arrived:
+            self._arrivals[i] = env.step_count
+            self._event("arrival", {"episode": self._episode, "agent": i, "step": env.step_count})
         if env.agents:
             self._await_actions()
         else:
@@ -250,7 +253,7 @@ class WorldNode(Node):
     def _publish_state(self, ns: int) -> None:
         positions = [self.env.positions[a] for a in self.names]
         self._poses_pub.publish(convert.poses_msg(ns, positions))
-        self._clock_pub.publish(convert.clock_msg(ns))
+        self._clock_pub.publish(convert.clock_msg(ns))  # last: no agent waits for /clock
 
     def _end_episode(self) -> None:
         record = EpisodeRecord(

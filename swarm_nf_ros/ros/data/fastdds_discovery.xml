@@ -14,4 +14,11 @@
       </builtin>
     </rtps>
   </participant>
+  <!-- Reliable writers ask for acknowledgements every 50 ms instead of every 3 s, so a node that
+       waits for its last messages to be acknowledged before it exits waits milliseconds. -->
+  <data_writer profile_name="swarm_nf_fast_heartbeat" is_default_profile="true">
+    <times>
+      <heartbeatPeriod><sec>0</sec><nanosec>50000000</nanosec></heartbeatPeriod>
+    </times>
+  </data_writer>
 </profiles>

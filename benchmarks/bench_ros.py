@@ -1,0 +1,222 @@
+"""Lockstep rate of the ROS 2 system against bare rclpy with the same message pattern.
+
+For N = 1, 2, 4, 8 agents, in one process and as separate processes, it measures world steps per
+second of
+
+* **system**: ``swarm-nf run`` (world node + N learning agent nodes), and
+* **bare**: the same topics, types, QoS and lockstep (the world publishes N rewards, the poses
+  and /clock; each agent answers with an action and a diagnostics message; the world steps when
+  all N actions are in), with no learning, no world rules and no message conversion,
+
+both measured in this run, and prints system / bare. It also prints the start-up time to the
+first step of ``swarm-nf run`` with 8 agent processes.
+
+    python benchmarks/bench_ros.py [--steps 3000] [--agents 1,2,4,8]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+
+import rclpy  # noqa: E402
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue  # noqa: E402
+from geometry_msgs.msg import Pose, PoseArray, TwistStamped, Vector3Stamped  # noqa: E402
+from rclpy.context import Context  # noqa: E402
+from rclpy.node import Node  # noqa: E402
+from rosgraph_msgs.msg import Clock  # noqa: E402
+
+from swarm_nf_ros.ros.runtime import make_executor, spin_until, use_fast_discovery  # noqa: E402
+from swarm_nf_ros.ros.topics import STEP_QOS  # noqa: E402
+
+HERE = Path(__file__).resolve()
+
+
+class BareWorld(Node):
+    def __init__(self, n: int, steps: int, context: Context) -> None:
+        super().__init__("bare_world", context=context)
+        self.n, self.steps, self.t = n, steps, 0
+        self.clock = self.create_publisher(Clock, "/clock", STEP_QOS)
+        self.poses = self.create_publisher(PoseArray, "/swarm/poses", STEP_QOS)
+        self.rewards = [
+            self.create_publisher(Vector3Stamped, f"/agent_{i}/reward", STEP_QOS) for i in range(n)
+        ]
+        self.got: set[int] = set()
+        for i in range(n):
+            self.create_subscription(
+                TwistStamped, f"/agent_{i}/action", lambda m, i=i: self.on_action(i, m), STEP_QOS
+            )
+        self.t0 = 0.0
+        self.t_end = 0.0
+
+    def matched(self) -> bool:
+        return all(p.get_subscription_count() for p in self.rewards) and all(
+            self.count_publishers(f"/agent_{i}/action") for i in range(self.n)
+        )
+
+    def publish_step(self) -> None:
+        stamp = rclpy.time.Time(nanoseconds=self.t * 100_000_000).to_msg()
+        for pub in self.rewards:
+            r = Vector3Stamped()
+            r.header.stamp = stamp
+            r.vector.x = 0.0
+            pub.publish(r)
+        msg = PoseArray()
+        msg.header.stamp = stamp
+        msg.poses = [Pose() for _ in range(self.n)]
+        self.poses.publish(msg)
+        self.clock.publish(Clock(clock=stamp))
+
+    def on_action(self, i: int, _msg: TwistStamped) -> None:
+        self.got.add(i)
+        if len(self.got) == self.n:
+            self.got.clear()
+            self.t += 1
+            if self.t >= self.steps:
+                self.t_end = time.perf_counter()
+            else:
+                self.publish_step()
+
+
+class BareAgent(Node):
+    def __init__(self, i: int, context: Context) -> None:
+        super().__init__(f"agent_{i}", namespace=f"/agent_{i}", context=context)
+        self.i = i
+        self.action = self.create_publisher(TwistStamped, "action", STEP_QOS)
+        self.diag = self.create_publisher(DiagnosticArray, "diagnostics", STEP_QOS)
+        self.pending: dict[tuple[int, int], int] = {}
+        self.create_subscription(PoseArray, "/swarm/poses", self.on_any, STEP_QOS)
+        self.create_subscription(Vector3Stamped, "reward", self.on_any, STEP_QOS)
+
+    def on_any(self, msg: PoseArray | Vector3Stamped) -> None:
+        key = (msg.header.stamp.sec, msg.header.stamp.nanosec)
+        self.pending[key] = self.pending.get(key, 0) + 1
+        if self.pending[key] == 2:  # pose and reward of the same stamp
+            del self.pending[key]
+            out = TwistStamped()
+            out.header.stamp = msg.header.stamp
+            out.twist.linear.x = 1.0
+            self.action.publish(out)
+            d = DiagnosticArray()
+            d.header.stamp = msg.header.stamp
+            st = DiagnosticStatus(name=f"agent_{self.i}/learner")
+            st.values = [KeyValue(key="td_error", value="0.0"), KeyValue(key="value", value="0.0"),
+                         KeyValue(key="mfs", value="36,36"), KeyValue(key="rules", value="1296")]
+            d.status = [st]
+            self.diag.publish(d)
+
+
+def _run_bare_world(n: int, steps: int, domain_id: int, agents_in_process: bool) -> float:
+    context = Context()
+    rclpy.init(context=context, domain_id=domain_id)
+    world = BareWorld(n, steps, context)
+    executor = make_executor(context)
+    executor.add_node(world)
+    agents: list[Node] = []
+    procs: list[subprocess.Popen[bytes]] = []
+    if agents_in_process:
+        agents = [BareAgent(i, context) for i in range(n)]
+        for a in agents:
+            executor.add_node(a)
+    else:
+        env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id))
+        procs = [
+            subprocess.Popen([sys.executable, str(HERE), "--bare-agent", str(i)], env=env)
+            for i in range(n)
+        ]
+    try:
+        if not spin_until(executor, world.matched, 30):
+            raise RuntimeError("bare agents did not match within 30 s")
+        world.t0 = time.perf_counter()
+        world.publish_step()
+        if not spin_until(executor, lambda: world.t_end > 0, 300):
+            raise RuntimeError("bare run did not finish")
+        return steps / (world.t_end - world.t0)
+    finally:
+        for p in procs:
+            p.kill()
+            p.wait()
+        rclpy.try_shutdown(context=context)
+
+
+def _bare_agent_main(i: int) -> None:
+    use_fast_discovery()
+    context = Context()
+    rclpy.init(context=context, domain_id=int(os.environ["ROS_DOMAIN_ID"]))
+    executor = make_executor(context)
+    executor.add_node(BareAgent(i, context))
+    try:
+        while True:
+            executor.spin_once(timeout_sec=0.1)
+    finally:
+        os._exit(0)
+
+
+def _scenario_file(n: int, steps_per_episode: int, tmp: Path) -> Path:
+    starts = [[1 + 2 * i, 1] for i in range(n)]
+    path = tmp / f"bench_{n}.yaml"
+    path.write_text(json.dumps({
+        "name": f"bench-{n}-agents",
+        "world": {"starts": starts, "goals": [{"x": [36, 36], "y": [36, 36]}],
+                  "max_steps": steps_per_episode},
+        "rewards": {"swarm": n > 1},
+    }))
+    return path
+
+
+def _run_system(n: int, steps: int, domain_id: int, in_process: bool, tmp: Path) -> dict:
+    per_episode = 500
+    episodes = max(1, steps // per_episode)
+    out = tmp / f"run_{n}_{'inproc' if in_process else 'procs'}"
+    cmd = [sys.executable, "-m", "swarm_nf_ros.cli", "run", "--config",
+           str(_scenario_file(n, per_episode, tmp)), "--episodes", str(episodes),
+           "--out", str(out), "--quiet", *(["--in-process"] if in_process else [])]
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id))
+    subprocess.run(cmd, env=env, check=True, stdout=subprocess.DEVNULL)
+    record = json.loads((out / "run.json").read_text())
+    # From the first episode's start event to the finished event, as the launcher saw them.
+    return {"rate": record["steps_per_s"], "startup": record["startup_s"]}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--steps", type=int, default=3000, help="lockstep steps per measurement")
+    parser.add_argument("--agents", default="1,2,4,8", help="agent counts")
+    parser.add_argument("--bare-agent", type=int, help=argparse.SUPPRESS)
+    args = parser.parse_args(argv)
+    if args.bare_agent is not None:
+        _bare_agent_main(args.bare_agent)
+        return 0
+    use_fast_discovery()
+    base_domain = 150 + os.getpid() % 40
+    print(f"lockstep world steps/s, {args.steps} steps each, {os.cpu_count()} cores, "
+          f"executor {os.environ.get('SWARM_NF_EXECUTOR', 'events')}")
+    print(f"{'N':>3} {'mode':>11} {'bare':>9} {'system':>9} {'system/bare':>12} {'start-up s':>11}")
+    with tempfile.TemporaryDirectory() as tmp_name:
+        tmp = Path(tmp_name)
+        k = 0
+        for n in (int(x) for x in args.agents.split(",")):
+            for in_process in (True, False):
+                k += 1
+                bare = _run_bare_world(n, args.steps, base_domain + k % 40, in_process)
+                k += 1
+                system = _run_system(n, args.steps, base_domain + k % 40, in_process, tmp)
+                mode = "one process" if in_process else "processes"
+                print(f"{n:>3} {mode:>11} {bare:>9.0f} {system['rate']:>9.0f} "
+                      f"{system['rate'] / bare:>12.2f} {system['startup']:>11.2f}", flush=True)
+    print("targets: system/bare >= 0.60; start-up to the first step <= 3 s with 8 agent processes")
+    return 0
+
+
+if __name__ == "__main__":
+    code = main()
+    sys.stdout.flush()
+    os._exit(code)  # no DDS teardown while peers vanish (see swarm_nf_ros.ros.runtime)
