@@ -4,9 +4,9 @@ PYTHON ?= python3.11
 VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-stamp
-RUN_OUT ?= out/paper-b-swarm-$(shell date +%Y%m%d-%H%M%S)
+STAMP_TIME := $(shell date +%Y%m%d-%H%M%S)
 
-.PHONY: venv run test bench clean
+.PHONY: venv run train test bench clean
 
 $(STAMP): setup.py setup.cfg package.xml
 	$(PYTHON) -m venv $(VENV)
@@ -17,14 +17,20 @@ $(STAMP): setup.py setup.cfg package.xml
 venv: $(STAMP)
 
 run: $(STAMP)
-	$(VENV)/bin/swarm-nf train --scenario paper-b-swarm --runs 2 --episodes 150 --out $(RUN_OUT)
+	$(VENV)/bin/swarm-nf run --scenario paper-b-swarm --episodes 300 --set world.max_steps=400 \
+		--out out/run-paper-b-swarm-$(STAMP_TIME)
+
+train: $(STAMP)
+	$(VENV)/bin/swarm-nf train --scenario paper-b-swarm --runs 2 --episodes 150 \
+		--out out/paper-b-swarm-$(STAMP_TIME)
 
 test: $(STAMP)
 	$(VENV)/bin/mypy
 	$(PY) -m pytest -q tests
 
 bench: $(STAMP)
-	$(PY) benchmarks/bench_core.py
+	$(PY) benchmarks/bench_core.py --paper-a
+	$(PY) benchmarks/bench_ros.py
 
 clean:
 	rm -rf $(VENV) build *.egg-info
