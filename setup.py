@@ -12,10 +12,13 @@ setup(
         (f"share/{package_name}", ["package.xml"]),
     ],
     python_requires=">=3.11",
-    install_requires=["numpy>=1.26", "pyyaml>=6", "matplotlib>=3.8", "tqdm>=4.66", "mcap>=1.2"],
+    install_requires=[
+        "numpy>=1.26", "pyyaml>=6", "matplotlib>=3.8", "tqdm>=4.66", "mcap>=1.2",
+        "mcap-ros2-support>=0.5",
+    ],
     extras_require={
         "ros": ["ros-jazzy-rclpy[fastrtps]", "ros-jazzy-common-interfaces"],
-        "test": ["pytest>=8", "mypy>=1.10", "types-PyYAML"],
+        "test": ["pytest>=8", "mypy>=1.10", "types-PyYAML", "rosbags>=0.10"],
     },
     zip_safe=True,
     maintainer="swarm_nf_ros developers",
@@ -27,6 +30,7 @@ setup(
             "swarm-nf = swarm_nf_ros.cli:main",
             "world_node = swarm_nf_ros.ros.world_node:script",
             "agent_node = swarm_nf_ros.ros.agent_node:script",
+            "recorder = swarm_nf_ros.ros.recorder:script",
         ],
     },
 )

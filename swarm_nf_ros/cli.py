@@ -125,8 +125,40 @@ def cmd_run(args: argparse.Namespace) -> int:
         in_process=args.in_process,
         progress=not args.quiet,
         world_params=world_params,
+        bag_root=None if args.no_record else Path(args.bag_root),
+        bag_name=args.bag_name or "",
     )
     return launch(opts)
+
+
+def cmd_bag(args: argparse.Namespace) -> int:
+    """Bag inspection; bad input (not a bag, empty, truncated, another profile, no metadata)
+    prints what is readable, then one ERROR line, and returns 2."""
+    from swarm_nf_ros.bag import commands
+
+    path = Path(args.path)
+    damage: list[str] = []
+    if args.bag_command == "info":
+        text, damage = commands.info(path)
+        print(text)
+    elif args.bag_command == "episodes":
+        rows, damage = commands.episodes(path)
+        print(commands.episodes_text(rows, "json" if args.json else "csv" if args.csv else "text"))
+    elif args.bag_command == "export":
+        text, damage = commands.export(path, args.topic)
+        if text:
+            print(text)
+    elif args.bag_command == "plot":
+        from swarm_nf_ros.bag.plot import plot_bag
+
+        written, damage = plot_bag(path, Path(args.out or "."), args.episodes)
+        for p in written:
+            print(f"wrote {p}")
+    elif args.bag_command == "recover":
+        print(commands.recover_command(path, Path(args.out)))
+    if damage:
+        return _error("; ".join(damage))
+    return 0
 
 
 def cmd_scenarios(_args: argparse.Namespace) -> int:
@@ -162,8 +194,34 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--mode", choices=["lockstep", "realtime"], help="world stepping mode")
     p.add_argument("--action-timeout", type=float, metavar="S",
                    help="seconds before a missing action counts as stay")
+    p.add_argument("--no-record", action="store_true", help="do not record a bag")
+    p.add_argument("--bag-root", default="msg_bags", metavar="DIR",
+                   help="folder of the bags (default msg_bags)")
+    p.add_argument("--bag-name", metavar="NAME", help="bag name (default <scenario>-<time>)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("bag", help="inspect a recorded bag (folder or .mcap)")
+    bag = p.add_subparsers(dest="bag_command", required=True, metavar="BAG_COMMAND")
+    q = bag.add_parser("info", help="files, size, duration, topics, counts; scenario, agents")
+    q.add_argument("path")
+    q = bag.add_parser("episodes", help="per episode: steps, arrivals, in-band fraction, rewards")
+    q.add_argument("path")
+    fmt = q.add_mutually_exclusive_group()
+    fmt.add_argument("--json", action="store_true")
+    fmt.add_argument("--csv", action="store_true")
+    q = bag.add_parser("plot", help="PNGs: learning curve, routes, fuzzy-net growth, distance")
+    q.add_argument("path")
+    q.add_argument("--out", metavar="DIR", help="folder for the PNGs (default .)")
+    q.add_argument("--episodes", metavar="1,300,2000", help="episodes whose routes to draw")
+    q = bag.add_parser("export", help="one topic as CSV")
+    q.add_argument("path")
+    q.add_argument("--topic", required=True)
+    q.add_argument("--csv", action="store_true", help="CSV (the only format)")
+    q = bag.add_parser("recover", help="rebuild a valid bag from a damaged one")
+    q.add_argument("path", metavar="BROKEN")
+    q.add_argument("out", metavar="OUT")
+    p.set_defaults(func=cmd_bag)
 
     p = sub.add_parser("scenarios", help="list the presets")
     p.set_defaults(func=cmd_scenarios)

@@ -8,6 +8,7 @@ each node's exit status.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import random
@@ -42,6 +43,9 @@ class LaunchOptions:
     progress: bool = True
     world_params: dict[str, Any] = field(default_factory=dict)
     agent_params: dict[str, Any] = field(default_factory=dict)
+    bag_root: Path | None = Path("msg_bags")
+    """Record the run into ``bag_root/bag_name``; None records nothing."""
+    bag_name: str = ""
 
 
 def _probe_domain(domain_id: int, wait_s: float) -> bool:
@@ -88,11 +92,18 @@ def _shared_params(opts: LaunchOptions) -> dict[str, Any]:
     return params
 
 
+def _recorder_params(opts: LaunchOptions) -> dict[str, Any]:
+    assert opts.bag_root is not None
+    return {"bag_root": str(opts.bag_root.resolve()), "bag_name": opts.bag_name}
+
+
 def _write_params_file(opts: LaunchOptions, path: Path) -> None:
-    doc = {
-        "/**": {"ros__parameters": _shared_params(opts)},
-        "/world": {"ros__parameters": dict(opts.world_params)},
-    }
+    world = dict(opts.world_params)
+    doc: dict[str, Any] = {"/**": {"ros__parameters": _shared_params(opts)}}
+    if opts.bag_root is not None:
+        world["recorder"] = True
+        doc["/recorder"] = {"ros__parameters": _recorder_params(opts)}
+    doc["/world"] = {"ros__parameters": world}
     for i in range(opts.scenario.world.n_agents):
         agent = {"checkpoint": str((opts.out_dir / "learners" / f"agent_{i}.npz").resolve())}
         agent.update(opts.agent_params)
@@ -196,7 +207,10 @@ def _launch_processes(opts: LaunchOptions, env: dict[str, str], domain_id: int) 
     params_file = opts.out_dir / "params.yaml"
     _write_params_file(opts, params_file)
     ros_args = ["--ros-args", "--params-file", str(params_file)]
-    commands = {"world": [sys.executable, "-m", "swarm_nf_ros.ros.world_node", *ros_args]}
+    commands: dict[str, list[str]] = {}
+    if opts.bag_root is not None:
+        commands["recorder"] = [sys.executable, "-m", "swarm_nf_ros.ros.recorder", *ros_args]
+    commands["world"] = [sys.executable, "-m", "swarm_nf_ros.ros.world_node", *ros_args]
     for i in range(opts.scenario.world.n_agents):
         commands[f"agent_{i}"] = [
             sys.executable, "-m", "swarm_nf_ros.ros.agent_node", "--index", str(i), *ros_args,
@@ -241,9 +255,13 @@ def _launch_in_process(opts: LaunchOptions, domain_id: int) -> int:
         for i in range(opts.scenario.world.n_agents)
     }
     t0 = time.monotonic()
+    world_params = dict(opts.world_params)
+    if opts.bag_root is not None:
+        world_params["recorder"] = True
     run = run_in_process(
         as_params(_shared_params(opts)), domain_id=domain_id,
-        agent_params=agent_params, world_params=as_params(opts.world_params),
+        agent_params=agent_params, world_params=as_params(world_params),
+        recorder_params=None if opts.bag_root is None else as_params(_recorder_params(opts)),
     )
     monitor = _Monitor(domain_id, opts.scenario.experiment.episodes, opts.progress,
                        opts.scenario.name, run)
@@ -260,6 +278,8 @@ def _launch_in_process(opts: LaunchOptions, domain_id: int) -> int:
         run.close()
     codes = {"world": 1 if run.world.error else 0,
              **{f"agent_{a.index}": 0 for a in run.agents}}
+    if run.recorder is not None:
+        codes["recorder"] = 0
     return _report(opts, monitor, codes, domain_id, t0, interrupted)
 
 
@@ -286,6 +306,7 @@ def _report(
         for r in monitor.records
     ]
     wall_s = round(time.monotonic() - t0, 3)
+    bag = None if opts.bag_root is None else str(opts.bag_root / opts.bag_name)
     record: dict[str, Any] = {
         "scenario": opts.scenario.name,
         "mode": "in-process" if opts.in_process else "processes",
@@ -297,12 +318,13 @@ def _report(
         "wall_s": wall_s,
         "steps_per_s": _rate(episodes, monitor),
         "exit": codes,
+        "bag": bag,
     }
     (opts.out_dir / "run.json").write_text(json.dumps(record, indent=1))
     failed = {n: c for n, c in codes.items() if c != 0}
     steps = [e["steps"] for e in episodes]
     print(f"{len(steps)} episode(s) in {wall_s:.1f} s; last steps: {steps[-5:]}")
-    print(f"wrote {opts.out_dir / 'run.json'}")
+    print(f"wrote {opts.out_dir / 'run.json'}" + (f"; bag {bag}" if bag else ""))
     if interrupted:
         print("ERROR: interrupted; every node was stopped", file=sys.stderr)
         return 130
@@ -330,6 +352,13 @@ def launch(opts: LaunchOptions) -> int:
         domain_id = pick_free_domain()
     env["ROS_DOMAIN_ID"] = str(domain_id)
     opts.out_dir.mkdir(parents=True, exist_ok=True)
+    if opts.bag_root is not None:
+        from swarm_nf_ros.ros.recorder import default_bag_name
+
+        name = opts.bag_name or default_bag_name(opts.scenario.name)
+        if (opts.bag_root / name).exists():
+            raise SwarmNfError(f"{opts.bag_root / name} exists already, not overwriting")
+        opts = dataclasses.replace(opts, bag_name=name)
     exp = opts.scenario.experiment
     print(
         f"{opts.scenario.name}: world + {opts.scenario.world.n_agents} agent node(s) "

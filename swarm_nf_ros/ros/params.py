@@ -36,6 +36,7 @@ _WORLD_PARAMS: dict[str, tuple[Any, str]] = {
     "action_timeout": (5.0, "wall seconds to wait for an action before it counts as stay"),
     "start_timeout": (30.0, "wall seconds to wait for every agent to be matched on every topic"),
     "max_missed": (3, "consecutive missed actions after which an agent is declared lost"),
+    "recorder": (False, "also wait for the recorder node before the first step"),
 }
 _AGENT_PARAMS: dict[str, tuple[Any, str]] = {
     "learning": (True, "false freezes the learner's weights (evaluation)"),
@@ -56,6 +57,7 @@ class WorldSettings:
     action_timeout: float
     start_timeout: float
     max_missed: int
+    recorder: bool
 
 
 @dataclass(frozen=True)
@@ -125,6 +127,7 @@ def read_world_settings(node: Node) -> WorldSettings:
         action_timeout=values["action_timeout"],
         start_timeout=values["start_timeout"],
         max_missed=values["max_missed"],
+        recorder=values["recorder"],
     )
 
 

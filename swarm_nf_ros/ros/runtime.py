@@ -134,15 +134,21 @@ class InProcessRun:
     executor: Executor
     world: Any
     agents: list[Any] = field(default_factory=list)
+    recorder: Any = None
+
+    def _nodes(self) -> list[Any]:
+        return [*self.agents, self.world, *([self.recorder] if self.recorder else [])]
 
     def finished(self) -> bool:
-        return self.world.done.done() and all(a.done.done() for a in self.agents)
+        return all(node.done.done() for node in self._nodes())
 
     def spin(self, timeout_s: float | None = None) -> bool:
         return spin_until(self.executor, self.finished, timeout_s)
 
     def close(self) -> None:
-        for node in [*self.agents, self.world]:
+        if self.recorder is not None:
+            self.recorder.on_shutdown()
+        for node in self._nodes():
             self.executor.remove_node(node)
             node.destroy_node()
         self.executor.shutdown()
@@ -155,6 +161,7 @@ def run_in_process(
     domain_id: int,
     agent_params: Mapping[int, Sequence[Parameter]] | None = None,
     world_params: Sequence[Parameter] = (),
+    recorder_params: Sequence[Parameter] | None = None,
     executor_kind: str | None = None,
 ) -> InProcessRun:
     """Build the world and every agent in a fresh context on ``domain_id``; spin with
@@ -164,7 +171,14 @@ def run_in_process(
 
     context = Context()
     rclpy.init(context=context, domain_id=domain_id)
+    recorder = None
     try:
+        if recorder_params is not None:
+            from swarm_nf_ros.ros.recorder import RecorderNode
+
+            recorder = RecorderNode(
+                context=context, parameter_overrides=[*params, *recorder_params]
+            )
         world = WorldNode(context=context, parameter_overrides=[*params, *world_params])
         agents = [
             AgentNode(
@@ -177,6 +191,7 @@ def run_in_process(
         rclpy.try_shutdown(context=context)
         raise
     executor = make_executor(context, executor_kind)
-    for node in [world, *agents]:
+    run = InProcessRun(context, executor, world, agents, recorder)
+    for node in run._nodes():
         executor.add_node(node)
-    return InProcessRun(context, executor, world, agents)
+    return run

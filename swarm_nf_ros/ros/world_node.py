@@ -129,6 +129,8 @@ class WorldNode(Node):
             )
             if not matched:
                 missing.append(name)
+        if self.settings.recorder and ("/", "recorder") not in on_poses:
+            missing.append("recorder")
         return missing
 
     def agents_present(self) -> bool:

@@ -38,7 +38,8 @@ def test_ros_runs_equal_the_headless_runner(scenario, domain_id, tmp_path, monke
     monkeypatch.setenv("ROS_DOMAIN_ID", str(domain_id))
     for mode, extra in (("processes", []), ("in-process", ["--in-process"])):
         out = tmp_path / mode
-        assert main(["run", *common, "--out", str(out), "--quiet", *extra]) == 0, mode
+        assert main(["run", *common, "--out", str(out), "--quiet", *extra,
+                     "--bag-root", str(tmp_path / "bags")]) == 0, mode
         record = json.loads((out / "run.json").read_text())
         assert [e["steps"] for e in record["episodes"]] == headless["episode_steps"], mode
         assert all(e["timeouts"] == 0 for e in record["episodes"])
@@ -63,7 +64,7 @@ def test_killing_an_agent_process_ends_the_run_with_a_report(domain_id, tmp_path
     launcher = subprocess.Popen(
         [sys.executable, "-m", "swarm_nf_ros.cli", "run", "--scenario", "paper-b-individual",
          "--episodes", "200", "--set", "world.max_steps=400", "--action-timeout", "0.5",
-         "--out", str(out), "--quiet"],
+         "--out", str(out), "--quiet", "--bag-root", str(tmp_path / "bags")],
         env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )
     context = Context()
@@ -76,7 +77,8 @@ def test_killing_an_agent_process_ends_the_run_with_a_report(domain_id, tmp_path
         )
         executor = make_executor(context)
         executor.add_node(node)
-        assert spin_until(executor, lambda: "end" in ends, 60), "no episode ended within 60 s"
+        # Two episodes ended: agent_1 has saved its learner after the first.
+        assert spin_until(executor, lambda: ends.count("end") >= 2, 60), "no 2 episodes in 60 s"
         victim = next(
             c for c in _children(launcher.pid)
             if "--index\x001" in Path(f"/proc/{c}/cmdline").read_text()
@@ -95,8 +97,11 @@ def test_killing_an_agent_process_ends_the_run_with_a_report(domain_id, tmp_path
     record = json.loads((out / "run.json").read_text())
     assert record["end"] == "aborted" and len(record["episodes"]) >= 1
     assert record["exit"]["world"] == 1 and record["exit"]["agent_0"] == 0
-    # What was learned before the kill is on disk.
+    # What was learned and recorded before the kill is on disk and readable.
     assert (out / "learners" / "agent_1.npz").is_file()
+    bag = Path(record["bag"])
+    assert (bag / "metadata.yaml").is_file()
+    assert main(["bag", "info", str(bag)]) == 0
 
 
 def test_run_with_bad_input_is_one_line(capsys):

@@ -1,0 +1,166 @@
+"""``recorder``: every topic of a run, as DDS delivered it, into a rosbag2-layout MCAP bag.
+
+Subscriptions are serialized (``raw=True``): the CDR bytes are written untouched, never decoded
+and re-encoded. The bag is finalised when the world announces the end (or on SIGINT/SIGTERM).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from collections.abc import Sequence
+from functools import partial
+from typing import Any
+
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PoseArray, TwistStamped, Vector3Stamped
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, QoSProfile
+from rclpy.task import Future
+from rcl_interfaces.msg import ParameterDescriptor
+from rosgraph_msgs.msg import Clock
+
+from swarm_nf_ros.bag.writer import BagWriter, QosSpec
+from swarm_nf_ros.ros import convert
+from swarm_nf_ros.ros.params import _SCENARIO_PARAMS, _declare, _scenario
+from swarm_nf_ros.ros.topics import (
+    CLOCK,
+    EPISODE,
+    EVENT_QOS,
+    POSES,
+    STEP_QOS,
+    action_topic,
+    diagnostics_topic,
+    reward_topic,
+)
+
+__all__ = ["RecorderNode", "default_bag_name", "main", "system_topics"]
+
+_GRACE_S = 0.5
+
+
+def _type_name(cls: type) -> str:
+    return f"{cls.__module__.split('.')[0]}/msg/{cls.__name__}"
+
+
+def _spec(qos: QoSProfile) -> QosSpec:
+    durable = qos.durability == DurabilityPolicy.TRANSIENT_LOCAL
+    return QosSpec(
+        depth=qos.depth,
+        reliability="reliable",
+        durability="transient_local" if durable else "volatile",
+    )
+
+
+def system_topics(n_agents: int) -> list[tuple[str, type, QoSProfile]]:
+    """Every topic of a run with N agents: (name, message class, QoS)."""
+    topics: list[tuple[str, type, QoSProfile]] = [
+        (CLOCK, Clock, STEP_QOS),
+        (POSES, PoseArray, STEP_QOS),
+        (EPISODE, DiagnosticArray, EVENT_QOS),
+    ]
+    for i in range(n_agents):
+        topics += [
+            (reward_topic(i), Vector3Stamped, STEP_QOS),
+            (action_topic(i), TwistStamped, STEP_QOS),
+            (diagnostics_topic(i), DiagnosticArray, STEP_QOS),
+        ]
+    return topics
+
+
+def default_bag_name(scenario: str) -> str:
+    return f"{scenario}-{time.strftime('%Y%m%d-%H%M%S')}"
+
+
+class RecorderNode(Node):
+    """Records the run's topics; ``done`` completes once the bag is closed."""
+
+    def __init__(
+        self,
+        *,
+        context: Any = None,
+        parameter_overrides: Sequence[Parameter] | None = None,
+    ) -> None:
+        super().__init__("recorder", context=context,
+                         parameter_overrides=list(parameter_overrides or []))
+        values = _declare(self, _SCENARIO_PARAMS)
+        scenario = _scenario(values)
+        root = self.declare_parameter(
+            "bag_root", "msg_bags", ParameterDescriptor(description="folder of the bags")
+        ).value
+        name = self.declare_parameter(
+            "bag_name", "", ParameterDescriptor(description="bag name; default <scenario>-<time>")
+        ).value or default_bag_name(scenario.name)
+        n = scenario.world.n_agents
+        self.writer = BagWriter(
+            root, name,
+            custom_data={
+                "swarm_nf.scenario": scenario.name,
+                "swarm_nf.agents": str(n),
+                "swarm_nf.episodes": str(scenario.experiment.episodes),
+                "swarm_nf.seed": str(scenario.experiment.seed),
+                "swarm_nf.min_dis": repr(scenario.rewards.min_dis),
+                "swarm_nf.max_dis": repr(scenario.rewards.max_dis),
+            },
+        )
+        for topic, cls, qos in system_topics(n):
+            self.writer.add_topic(topic, _type_name(cls), _spec(qos))
+            self.create_subscription(cls, topic, partial(self._on_message, topic), qos, raw=True)
+        self.create_subscription(DiagnosticArray, EPISODE, self._on_event, EVENT_QOS)
+        self.done: Future = Future()
+        self.error: str | None = None
+        self._ended_at: float | None = None
+        self.create_timer(0.05, self._check_end)
+        self.get_logger().info(f"recording {len(system_topics(n))} topics to {self.writer.folder}")
+
+    def _on_message(self, topic: str, data: bytes) -> None:
+        if not self.done.done():
+            self.writer.write(topic, data, time.time_ns())
+
+    def _on_event(self, msg: DiagnosticArray) -> None:
+        if convert.event_from_msg(msg)[1] in ("finished", "aborted") and self._ended_at is None:
+            self._ended_at = time.monotonic()
+
+    def _check_end(self) -> None:
+        # A moment after the last event, for messages of the last step still on their way.
+        if self._ended_at is not None and time.monotonic() - self._ended_at > _GRACE_S:
+            self.on_shutdown()
+
+    def ready_to_exit(self) -> bool:
+        return True
+
+    def on_shutdown(self) -> None:
+        """Finalise the bag (also on Ctrl-C and SIGTERM)."""
+        if not self.done.done():
+            self.writer.close()
+            self.get_logger().info(f"closed {self.writer.folder}")
+            self.done.set_result(None)
+
+
+def main(argv: Sequence[str] | None = None, *, hard_exit: bool = False) -> int:
+    from rclpy.utilities import remove_ros_args
+
+    from swarm_nf_ros.ros.runtime import run_single_node
+
+    argv = list(sys.argv if argv is None else argv)
+    parser = argparse.ArgumentParser(
+        prog="recorder",
+        description="Record every topic of a run into msg_bags/<name>/ (rosbag2 layout, MCAP). "
+        "ROS parameters after --ros-args: scenario/config/overrides (for the agent count), "
+        "bag_root, bag_name.",
+    )
+    try:
+        parser.parse_args(remove_ros_args(args=argv)[1:])
+    except SystemExit as exc:
+        return int(exc.code or 0)
+    return run_single_node(RecorderNode, argv, "recorder", hard_exit=hard_exit)
+
+
+def script() -> None:
+    sys.exit(main(hard_exit=True))
+
+
+if __name__ == "__main__":
+    script()

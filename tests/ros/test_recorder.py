@@ -1,0 +1,62 @@
+"""The recorder in a real run: the bag holds every topic, decodable by two outside readers."""
+
+from rclpy.parameter import Parameter
+from rosbags.highlevel import AnyReader
+from rosbags.typesys import Stores, get_typestore
+
+from swarm_nf_ros.bag.commands import episodes
+from swarm_nf_ros.bag.reader import BagReader, decoded
+from swarm_nf_ros.ros.runtime import run_in_process
+
+
+def _recorded_run(tmp_path, domain_id, name, seed=4):
+    run = run_in_process(
+        [Parameter("scenario", value="paper-b-individual"), Parameter("episodes", value=3),
+         Parameter("seed", value=seed), Parameter("overrides", value=["world.max_steps=150"])],
+        domain_id=domain_id,
+        world_params=[Parameter("recorder", value=True)],
+        recorder_params=[Parameter("bag_root", value=str(tmp_path)),
+                         Parameter("bag_name", value=name)],
+    )
+    try:
+        assert run.spin(timeout_s=60)
+        records = list(run.world.records)
+    finally:
+        run.close()
+    return tmp_path / name, records
+
+
+def test_recorded_bag_decodes_and_matches_the_episode_events(tmp_path, domain_id):
+    bag, records = _recorded_run(tmp_path, domain_id, "rec")
+    with AnyReader([bag], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
+        topics = {c.topic for c in reader.connections}
+        counts = {}
+        for conn, _, raw in reader.messages():
+            reader.deserialize(raw, conn.msgtype)
+            counts[conn.topic] = counts.get(conn.topic, 0) + 1
+    assert topics == {"/clock", "/swarm/poses", "/swarm/episode", *(
+        f"/agent_{i}/{t}" for i in range(2) for t in ("reward", "action", "diagnostics"))}
+    steps = sum(r["steps"] for r in records)
+    # One pose per step plus one per episode start.
+    assert counts["/swarm/poses"] == steps + len(records)
+    assert len(list(decoded(BagReader(bag)))) == sum(counts.values())
+    rows, damage = episodes(bag)
+    assert not damage
+    assert [(r.episode, r.steps, r.arrivals) for r in rows] == [
+        (r["episode"], r["steps"], r["arrivals"]) for r in records
+    ]
+
+
+def test_same_seed_same_payloads(tmp_path, domain_id):
+    def payloads(bag):
+        out = {}
+        for msg, content in decoded(BagReader(bag)):
+            out.setdefault(msg.topic, []).append(repr(content))
+        return out
+
+    a, _ = _recorded_run(tmp_path, domain_id, "a")
+    b, _ = _recorded_run(tmp_path, domain_id, "b")
+    pa, pb = payloads(a), payloads(b)
+    assert pa.keys() == pb.keys()
+    for topic in pa:
+        assert pa[topic] == pb[topic], topic
