@@ -8,8 +8,9 @@ second of
   and /clock; each agent answers with an action and a diagnostics message; the world steps when
   all N actions are in), with no learning, no world rules and no message conversion,
 
-both measured in this run, and prints system / bare. It also prints the start-up time to the
-first step of ``swarm-nf run`` with 8 agent processes.
+both measured in this run, and prints system / bare; then the same system run recorded to a bag
+(the recorder node), and the rate it costs. It also prints the start-up time to the first step
+of ``swarm-nf run``.
 
     python benchmarks/bench_ros.py [--steps 3000] [--agents 1,2,4,8]
 """
@@ -172,13 +173,16 @@ def _scenario_file(n: int, steps_per_episode: int, tmp: Path) -> Path:
     return path
 
 
-def _run_system(n: int, steps: int, domain_id: int, in_process: bool, tmp: Path) -> dict:
+def _run_system(
+    n: int, steps: int, domain_id: int, in_process: bool, tmp: Path, record: bool
+) -> dict:
     per_episode = 500
     episodes = max(1, steps // per_episode)
-    out = tmp / f"run_{n}_{'inproc' if in_process else 'procs'}"
+    out = tmp / f"run_{n}_{'inproc' if in_process else 'procs'}_{'bag' if record else 'nobag'}"
+    bag = ["--bag-root", str(tmp / "bags")] if record else ["--no-record"]
     cmd = [sys.executable, "-m", "swarm_nf_ros.cli", "run", "--config",
            str(_scenario_file(n, per_episode, tmp)), "--episodes", str(episodes),
-           "--out", str(out), "--quiet", *(["--in-process"] if in_process else [])]
+           "--out", str(out), "--quiet", *bag, *(["--in-process"] if in_process else [])]
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id))
     subprocess.run(cmd, env=env, check=True, stdout=subprocess.DEVNULL)
     record = json.loads((out / "run.json").read_text())
@@ -199,7 +203,8 @@ def main(argv: list[str] | None = None) -> int:
     base_domain = 150 + os.getpid() % 40
     print(f"lockstep world steps/s, {args.steps} steps each, {os.cpu_count()} cores, "
           f"executor {os.environ.get('SWARM_NF_EXECUTOR', 'events')}")
-    print(f"{'N':>3} {'mode':>11} {'bare':>9} {'system':>9} {'system/bare':>12} {'start-up s':>11}")
+    print(f"{'N':>3} {'mode':>11} {'bare':>7} {'system':>7} {'sys/bare':>9} {'+bag':>7} "
+          f"{'bag cost':>9} {'start-up s':>11}")
     with tempfile.TemporaryDirectory() as tmp_name:
         tmp = Path(tmp_name)
         k = 0
@@ -208,11 +213,17 @@ def main(argv: list[str] | None = None) -> int:
                 k += 1
                 bare = _run_bare_world(n, args.steps, base_domain + k % 40, in_process)
                 k += 1
-                system = _run_system(n, args.steps, base_domain + k % 40, in_process, tmp)
+                system = _run_system(n, args.steps, base_domain + k % 40, in_process, tmp, False)
+                k += 1
+                bagged = _run_system(n, args.steps, base_domain + k % 40, in_process, tmp, True)
                 mode = "one process" if in_process else "processes"
-                print(f"{n:>3} {mode:>11} {bare:>9.0f} {system['rate']:>9.0f} "
-                      f"{system['rate'] / bare:>12.2f} {system['startup']:>11.2f}", flush=True)
-    print("targets: system/bare >= 0.60; start-up to the first step <= 3 s with 8 agent processes")
+                cost = 1 - bagged["rate"] / system["rate"]
+                print(f"{n:>3} {mode:>11} {bare:>7.0f} {system['rate']:>7.0f} "
+                      f"{system['rate'] / bare:>9.2f} {bagged['rate']:>7.0f} {cost:>8.0%} "
+                      f"{system['startup']:>11.2f}", flush=True)
+    print("system: world + agents, no bag; +bag: the same run recorded by the recorder node;")
+    print("targets: system/bare >= 0.60; bag cost <= 20%; start-up to the first step <= 3 s "
+          "with 8 agent processes")
     return 0
 
 

@@ -5,8 +5,9 @@ MCAP profile ``ros2``, schemas ``pkg/msg/Type`` in ``ros2msg`` with every depend
 ``cdr`` with ``offered_qos_profiles`` and ``topic_type_hash`` metadata, and a copy of the
 metadata in an MCAP metadata record named ``rosbag2`` (as rosbag2's MCAP plugin writes).
 
-Crash safety: messages go into chunks of at most :data:`CHUNK_SIZE` bytes, each handed to the OS
-as soon as it is full; a SIGKILL loses at most the chunk being filled, and
+Crash safety: messages go into chunks of at most :data:`CHUNK_SIZE` bytes; a full chunk is larger
+than the file's write buffer, so it goes to the OS at once (with the small index records buffered
+before it); a SIGKILL loses at most the chunk being filled, and
 :func:`swarm_nf_ros.bag.reader.recover` rebuilds a valid bag from what is on disk.
 """
 
@@ -127,9 +128,6 @@ class BagWriter:
             t.channel_id, log_time=log_time_ns, data=data, publish_time=log_time_ns,
             sequence=t.count,
         )
-        # A chunk, once full, is written to the stream: hand it to the OS at once, so that a
-        # killed process loses at most the chunk being filled.
-        self._file.flush()
         t.count += 1
         if self._start is None or log_time_ns < self._start:
             self._start = log_time_ns

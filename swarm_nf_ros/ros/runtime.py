@@ -35,7 +35,14 @@ def make_executor(context: Context | None = None, kind: str | None = None) -> Ex
     if kind == "events":
         from rclpy.experimental import EventsExecutor
 
-        return EventsExecutor(context=context)
+        # It enables faulthandler on sys.stderr, which needs a real file descriptor; a captured
+        # or notebook stderr has none, so it gets the process's own stderr for that moment.
+        stderr = sys.stderr
+        try:
+            sys.stderr = sys.__stderr__
+            return EventsExecutor(context=context)
+        finally:
+            sys.stderr = stderr
     return SingleThreadedExecutor(context=context)
 
 

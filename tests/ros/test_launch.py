@@ -104,6 +104,50 @@ def test_killing_an_agent_process_ends_the_run_with_a_report(domain_id, tmp_path
     assert main(["bag", "info", str(bag)]) == 0
 
 
+def _watch_events(domain_id: int):
+    context = Context()
+    rclpy.init(context=context, domain_id=domain_id)
+    node = Node("test_watcher", context=context)
+    kinds: list[str] = []
+    node.create_subscription(
+        DiagnosticArray, EPISODE, lambda m: kinds.append(event_from_msg(m)[1]), EVENT_QOS
+    )
+    executor = make_executor(context)
+    executor.add_node(node)
+    return context, executor, node, kinds
+
+
+def test_ctrl_c_stops_every_child_and_keeps_the_data(domain_id, tmp_path):
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id))
+    out = tmp_path / "run"
+    launcher = subprocess.Popen(
+        [sys.executable, "-m", "swarm_nf_ros.cli", "run", "--scenario", "paper-b-individual",
+         "--episodes", "500", "--set", "world.max_steps=400", "--out", str(out), "--quiet",
+         "--bag-root", str(tmp_path / "bags"), "--bag-name", "interrupted"],
+        env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )
+    context, executor, node, kinds = _watch_events(domain_id)
+    try:
+        assert spin_until(executor, lambda: kinds.count("end") >= 2, 60)
+        children = _children(launcher.pid)
+        assert len(children) == 4  # recorder, world, two agents
+        launcher.send_signal(signal.SIGINT)
+        _, stderr = launcher.communicate(timeout=60)
+        node.destroy_node()
+        executor.shutdown()
+    finally:
+        if launcher.poll() is None:
+            launcher.kill()
+        rclpy.try_shutdown(context=context)
+    assert launcher.returncode == 130
+    assert "interrupted; every node was stopped" in stderr
+    assert not [c for c in children if Path(f"/proc/{c}").exists()]
+    assert json.loads((out / "run.json").read_text())["episodes"]
+    assert (tmp_path / "bags" / "interrupted" / "metadata.yaml").is_file()
+    for i in range(2):
+        assert (out / "learners" / f"agent_{i}.npz").is_file()
+
+
 def test_run_with_bad_input_is_one_line(capsys):
     assert main(["run", "--scenario", "nope"]) == 2
     err = capsys.readouterr().err.strip().splitlines()

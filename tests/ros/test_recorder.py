@@ -1,5 +1,7 @@
 """The recorder in a real run: the bag holds every topic, decodable by two outside readers."""
 
+import json
+
 from rclpy.parameter import Parameter
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
@@ -60,3 +62,22 @@ def test_same_seed_same_payloads(tmp_path, domain_id):
     assert pa.keys() == pb.keys()
     for topic in pa:
         assert pa[topic] == pb[topic], topic
+
+
+def test_bag_plot_and_export_from_a_recorded_run(tmp_path, domain_id, capsys):
+    from swarm_nf_ros.cli import main
+
+    bag, records = _recorded_run(tmp_path, domain_id, "pics")
+    assert main(["bag", "plot", str(bag), "--out", str(tmp_path / "png"), "--episodes", "1,3"]) == 0
+    for name in ("learning_curve", "routes_ep1", "routes_ep3", "fuzzy_growth", "distance"):
+        assert (tmp_path / "png" / f"{name}.png").read_bytes()[:4] == b"\x89PNG"
+    capsys.readouterr()
+    assert main(["bag", "export", str(bag), "--topic", "/agent_0/reward", "--csv"]) == 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    assert lines[0].startswith("log_time_ns,header.stamp.sec,header.stamp.nanosec")
+    # One reward per step agent 0 travelled, plus one start per episode.
+    travelled = sum(r["arrivals"][0] or r["steps"] for r in records)
+    assert len(lines) - 1 == travelled + len(records)
+    assert main(["bag", "episodes", str(bag), "--json"]) == 0
+    rows = json.loads(capsys.readouterr().out)
+    assert [r["steps"] for r in rows] == [r["steps"] for r in records]
