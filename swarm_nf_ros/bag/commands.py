@@ -32,13 +32,17 @@ def info(path: Path) -> tuple[str, list[str]]:
     types: dict[str, str] = {}
     first = last = None
     ends = 0
-    for msg, content in decoded(reader):
-        counts[msg.topic] += 1
-        types[msg.topic] = msg.type
-        first = msg.log_time if first is None else min(first, msg.log_time)
-        last = msg.log_time if last is None else max(last, msg.log_time)
-        if msg.topic == "/swarm/episode" and content.status and content.status[0].message == "end":
-            ends += 1
+    indexed = _from_summary(reader) if not reader.damage else None
+    if indexed is not None:
+        counts, types, first, last, ends = indexed
+    else:  # no usable index: walk every record that is on disk
+        for msg, content in decoded(reader, only={"/swarm/episode"}):
+            counts[msg.topic] += 1
+            types[msg.topic] = msg.type
+            first = msg.log_time if first is None else min(first, msg.log_time)
+            last = msg.log_time if last is None else max(last, msg.log_time)
+            if content is not None and content.status and content.status[0].message == "end":
+                ends += 1
     for topic, (type_name, _qos) in reader.topics().items():
         types.setdefault(topic, type_name)
     meta = reader.metadata or {}
@@ -65,6 +69,28 @@ def info(path: Path) -> tuple[str, list[str]]:
         f"Episodes:          {ends} recorded (of {custom.get('swarm_nf.episodes', '?')} planned)",
     ]
     return "\n".join(lines), reader.damage
+
+
+def _from_summary(
+    reader: BagReader,
+) -> tuple[dict[str, int], dict[str, str], int, int, int] | None:
+    """Counts and times from an intact file's summary; the episode count from its index."""
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    with open(reader.mcap_path, "rb") as fh:
+        mcap = make_reader(fh, decoder_factories=[DecoderFactory()])
+        summary = mcap.get_summary()
+        if summary is None or summary.statistics is None:
+            return None
+        stats = summary.statistics
+        counts = {summary.channels[c].topic: n for c, n in stats.channel_message_counts.items()}
+        types = {ch.topic: summary.schemas[ch.schema_id].name for ch in summary.channels.values()}
+        ends = sum(
+            1 for _, _, _, m in mcap.iter_decoded_messages(topics=["/swarm/episode"])
+            if m.status and m.status[0].message == "end"
+        )
+        return counts, types, stats.message_start_time, stats.message_end_time, ends
 
 
 @dataclass

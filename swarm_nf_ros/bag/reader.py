@@ -13,7 +13,7 @@ from typing import Any
 
 import yaml
 from mcap.exceptions import McapError
-from mcap.records import Channel, Message, Metadata, Schema
+from mcap.records import Channel, Header, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 
 from swarm_nf_ros.bag.writer import BagError, BagWriter, QosSpec
@@ -83,7 +83,13 @@ class BagReader:
         with open(self.mcap_path, "rb") as fh:
             try:
                 for record in StreamReader(fh, skip_magic=False).records:
-                    if isinstance(record, Metadata) and record.name == "swarm_nf":
+                    if isinstance(record, Header):
+                        self.profile = record.profile
+                        if self.profile != "ros2":
+                            raise BagError(
+                                f"{self.mcap_path}: MCAP profile {self.profile!r}, not 'ros2'"
+                            )
+                    elif isinstance(record, Metadata) and record.name == "swarm_nf":
                         self.custom = dict(record.metadata)
                         return
                     if isinstance(record, Message):
@@ -108,12 +114,6 @@ class BagReader:
                         schema = schemas[ch.schema_id]
                         yield RawMessage(ch.topic, schema.name, record.log_time, record.data,
                                          schema)
-                    elif type(record).__name__ == "Header":
-                        self.profile = getattr(record, "profile", "")
-                        if self.profile != "ros2":
-                            raise BagError(
-                                f"{self.mcap_path}: MCAP profile {self.profile!r}, not 'ros2'"
-                            )
             except (McapError, EOFError, ValueError, KeyError) as exc:
                 if not any("truncated" in d for d in self.damage):
                     self.damage.append(f"{self.mcap_path}: unreadable after some records ({exc})")
@@ -143,13 +143,19 @@ class BagReader:
         return out
 
 
-def decoded(reader: BagReader) -> Iterator[tuple[RawMessage, Any]]:
-    """Messages with their decoded content (mcap_ros2's decoder, from the bag's schemas)."""
+def decoded(
+    reader: BagReader, only: set[str] | None = None
+) -> Iterator[tuple[RawMessage, Any]]:
+    """Messages with their decoded content (mcap_ros2's decoder, from the bag's schemas);
+    with ``only``, messages of other topics come with None instead."""
     from mcap_ros2.decoder import DecoderFactory
 
     factory = DecoderFactory()
     decoders: dict[int, Any] = {}
     for msg in reader.messages():
+        if only is not None and msg.topic not in only:
+            yield msg, None
+            continue
         dec = decoders.get(msg.schema.id)
         if dec is None:
             dec = decoders[msg.schema.id] = factory.decoder_for("cdr", msg.schema)
