@@ -124,7 +124,11 @@ def episodes(path: Path) -> tuple[list[EpisodeSummary], list[str]]:
     rewards: dict[tuple[int, int], float] = defaultdict(float)
     ends: list[tuple[int, dict[str, str]]] = []
     starts: dict[int, int] = {}
-    for msg, content in decoded(reader):
+    n_guess = int(reader.custom.get("swarm_nf.agents", "64"))
+    wanted = {"/swarm/poses", "/swarm/episode", *(f"/agent_{i}/reward" for i in range(n_guess))}
+    for msg, content in decoded(reader, only=wanted):
+        if content is None:
+            continue
         if msg.topic == "/swarm/poses":
             poses[_stamp(content)] = [(p.position.x, p.position.y) for p in content.poses]
         elif msg.topic.endswith("/reward"):
