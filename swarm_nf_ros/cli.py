@@ -1,4 +1,4 @@
-"""``swarm-nf``: train headless, run the ROS 2 nodes, list scenarios.
+"""``swarm-nf``: train headless, run the ROS 2 nodes, compare learning curves, list scenarios.
 
 Every command is a plain function returning an exit code; bad input prints one ``ERROR:`` line
 and returns 2.
@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+import typing
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -129,6 +130,46 @@ def cmd_run(args: argparse.Namespace) -> int:
     return launch(opts)
 
 
+def _read_results(path: Path) -> dict[str, Any]:
+    import json
+
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise SwarmNfError(f"{path}: cannot read ({exc.strerror or exc})") from None
+    except json.JSONDecodeError:
+        raise SwarmNfError(f"{path}: not a results.json (invalid JSON)") from None
+    runs = data.get("runs") if isinstance(data, dict) else None
+    if not runs or not all(isinstance(r, dict) and r.get("episode_steps") for r in runs):
+        raise SwarmNfError(f"{path}: not a results.json (no runs with episode_steps)")
+    if len({len(r["episode_steps"]) for r in runs}) != 1:
+        raise SwarmNfError(f"{path}: runs have different numbers of episodes")
+    return typing.cast(dict[str, Any], data)
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    """Learning curves of several results.json files in one PNG (the paper's Fig. 7)."""
+    from swarm_nf_ros.plots import plot_learning_curve
+
+    paths = [Path(p) for p in args.results]
+    labels = list(args.label or [])
+    if labels and len(labels) != len(paths):
+        raise SwarmNfError(f"--label: give one per results file ({len(paths)}), got {len(labels)}")
+    curves: dict[str, Sequence[Sequence[int]]] = {}
+    for i, path in enumerate(paths):
+        data = _read_results(path)
+        label = labels[i] if labels else str(data.get("scenario") or path.parent.name)
+        while label in curves:
+            label += "'"
+        curves[label] = [r["episode_steps"] for r in data["runs"]]
+    out = Path(args.out)
+    if out.parent and not out.parent.is_dir():
+        raise SwarmNfError(f"{out.parent}: output folder does not exist")
+    plot_learning_curve(curves, out, args.title)
+    print(f"wrote {out}")
+    return 0
+
+
 def cmd_scenarios(_args: argparse.Namespace) -> int:
     width = max(len(n) for n in SCENARIOS)
     for name, s in SCENARIOS.items():
@@ -164,6 +205,17 @@ def build_parser() -> argparse.ArgumentParser:
                    help="seconds before a missing action counts as stay")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser(
+        "compare", help="learning curves of two or more results.json files in one PNG (Fig. 7)"
+    )
+    p.add_argument("results", nargs="+", metavar="RESULTS.json", help="results.json files")
+    p.add_argument("--out", required=True, metavar="FILE.png", help="the figure to write")
+    p.add_argument("--label", action="append", metavar="TEXT",
+                   help="legend label, one per file in order (default: the scenario names)")
+    p.add_argument("--title", default="Individual vs swarm learning (steps per trial)",
+                   help="figure title")
+    p.set_defaults(func=cmd_compare)
 
     p = sub.add_parser("scenarios", help="list the presets")
     p.set_defaults(func=cmd_scenarios)

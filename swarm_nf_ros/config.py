@@ -47,6 +47,7 @@ __all__ = [
 ]
 
 ActorNormalization = Literal["firing", "weights"]
+SwarmRule = Literal["printed", "transition", "shaping"]
 
 
 def _require(condition: bool, name: str, message: str, value: object) -> None:
@@ -186,10 +187,37 @@ class RewardConfig:
     """Added otherwise."""
     min_dis: float = 1.5
     max_dis: float = 3.0
+    swarm_rule: SwarmRule = "printed"
+    """How the swarm term is handed out (only with ``swarm: true``; see the README, "Swarm
+    rewards: what the paper prints and what works"):
+
+    * ``printed``: Eq. 15 as printed, +r_swarm on every step in band, r_a-swarm on every step
+      out of band. At gamma 0.9 hovering in band is worth ~10, the goal 57 steps away 0.25.
+    * ``transition``: the reward goes to the move that changes the formation, as Section 3.1
+      words it ("the action which caused swarm states was encouraged"): +r_swarm on the step
+      an agent's nearest neighbour comes into band, r_a-swarm on the step it leaves the band,
+      0 while staying in or staying out.
+    * ``shaping``: potential-based shaping F = gamma * Phi(s') - Phi(s) with Phi = r_swarm in
+      band, r_a-swarm out of band and 0 once the agent arrived or travels alone (Ng et al.
+      1999); gamma is ``shaping_gamma``, or the learner's gamma when that is unset."""
+    shaping_gamma: float | None = None
+    """gamma of ``swarm_rule: shaping``; None (the default) takes ``learner.gamma``."""
 
     def __post_init__(self) -> None:
         for name in ("goal", "crash", "r_swarm", "r_a_swarm", "min_dis", "max_dis"):
             _finite(name, getattr(self, name))
+        _require(
+            self.swarm_rule in get_args(SwarmRule),
+            "swarm_rule",
+            f"must be one of {list(get_args(SwarmRule))}",
+            self.swarm_rule,
+        )
+        if self.shaping_gamma is not None:
+            _finite("shaping_gamma", self.shaping_gamma)
+            _require(
+                0 <= self.shaping_gamma <= 1, "shaping_gamma", "must be in [0, 1]",
+                self.shaping_gamma,
+            )
         _require(self.min_dis >= 0, "min_dis", "must be >= 0", self.min_dis)
         _require(
             self.max_dis >= self.min_dis, "max_dis", "must be >= min_dis", self.max_dis

@@ -24,7 +24,12 @@ _STARTS_C3 = (*_STARTS_B, (1.0, 1.0))
 _STARTS_C4 = (*_STARTS_C3, (4.0, 4.0))
 
 _INDIVIDUAL = RewardConfig(swarm=False)
-_SWARM = RewardConfig(swarm=True)
+_SWARM_PRINTED = RewardConfig(swarm=True, swarm_rule="printed")
+_SWARM = RewardConfig(swarm=True, swarm_rule="transition", r_swarm=0.02, r_a_swarm=-0.02)
+"""The swarm presets' rule: +0.02 on the step into band, -0.02 on the step out of it, 0 while
+staying. 0.02 keeps every swarm bonus below what the goal is worth at the start (0.02 <
+(1 - gamma) * 100 * 0.9^57 = 0.025). See the README, "Swarm rewards: what the paper prints and
+what works"."""
 
 
 def _build() -> dict[str, ScenarioConfig]:
@@ -47,10 +52,20 @@ def _build() -> dict[str, ScenarioConfig]:
         ),
         ScenarioConfig(
             name="paper-b-swarm",
-            description="Simulation (b) with the swarm rewards of Eq. 13-15 as printed.",
+            description=(
+                "Simulation (b) with swarm rewards +-0.02 on entering/leaving the band"
+                " (rewards.swarm_rule: transition)."
+            ),
             learner=table_i,
             world=b_world,
             rewards=_SWARM,
+        ),
+        ScenarioConfig(
+            name="paper-b-swarm-printed",
+            description="Simulation (b) with the swarm rewards of Eq. 13-15 as printed.",
+            learner=table_i,
+            world=b_world,
+            rewards=_SWARM_PRINTED,
         ),
         ScenarioConfig(
             name="paper-c3",

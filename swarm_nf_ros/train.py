@@ -70,7 +70,7 @@ def make_run(
     scenario: ScenarioConfig, seed: int
 ) -> tuple[GridWorld, list[FuzzyActorCritic]]:
     """The world and fresh learners of one run, each on its own stream of ``seed``."""
-    env = GridWorld(scenario.world, scenario.rewards)
+    env = GridWorld(scenario.world, scenario.rewards, scenario.learner.gamma)
     env.reset(seed=np.random.SeedSequence(seed, spawn_key=(0,)))
     learners = [
         FuzzyActorCritic(scenario.learner, 2, agent_rng(seed, i))
@@ -228,7 +228,9 @@ def summarize(scenario: ScenarioConfig, runs: Sequence[dict[str, Any]]) -> dict[
     curves = np.array([r["episode_steps"] for r in runs], dtype=float)
     mean = curves.mean(axis=0)
     below = np.flatnonzero(mean < 100)
-    shortest = GridWorld(scenario.world, scenario.rewards).shortest_steps()
+    shortest = GridWorld(
+        scenario.world, scenario.rewards, scenario.learner.gamma
+    ).shortest_steps()
     last_arrivals = [_last_arrival(r["greedy_steps"]) for r in runs]
     fractions = [r["greedy_in_band"] for r in runs if r["greedy_in_band"] is not None]
     return {

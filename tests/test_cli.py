@@ -66,3 +66,47 @@ def test_help_exits_0(capsys):
 
 def test_unknown_option_exits_2(capsys):
     assert main(["train", "--bogus"]) == 2
+
+
+def _results(path, scenario, curves):
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps({
+        "scenario": scenario, "runs": [{"episode_steps": c} for c in curves],
+    }))
+    return str(path)
+
+
+def test_compare_draws_two_results_in_one_png(tmp_path, capsys, monkeypatch):
+    import swarm_nf_ros.plots as plots
+
+    seen = {}
+    real = plots.plot_learning_curve
+
+    def spy(curves, path, title):
+        seen.update(curves=curves, title=title)
+        return real(curves, path, title)
+
+    monkeypatch.setattr(plots, "plot_learning_curve", spy)
+    a = _results(tmp_path / "a" / "results.json", "paper-b-individual", [[900, 120, 60], [800, 90, 61]])
+    b = _results(tmp_path / "b" / "results.json", "paper-b-swarm", [[700, 80, 59]])
+    out = tmp_path / "fig.png"
+    assert main(["compare", a, b, "--out", str(out), "--title", "Fig. 7"]) == 0
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert seen["curves"] == {
+        "paper-b-individual": [[900, 120, 60], [800, 90, 61]], "paper-b-swarm": [[700, 80, 59]],
+    }
+    assert seen["title"] == "Fig. 7" and "wrote" in capsys.readouterr().out
+
+
+def test_compare_labels_and_bad_input(tmp_path, capsys):
+    a = _results(tmp_path / "a.json", "x", [[5, 4]])
+    out = str(tmp_path / "f.png")
+    assert main(["compare", a, a, "--out", out, "--label", "one"]) == 2
+    assert "--label: give one per results file" in capsys.readouterr().err
+    (tmp_path / "bad.json").write_text("{")
+    assert main(["compare", str(tmp_path / "bad.json"), "--out", out]) == 2
+    assert "not a results.json" in capsys.readouterr().err
+    assert main(["compare", str(tmp_path / "none.json"), "--out", out]) == 2
+    assert "cannot read" in capsys.readouterr().err
+    assert main(["compare", a, "--out", str(tmp_path / "no" / "f.png")]) == 2
+    assert "does not exist" in capsys.readouterr().err

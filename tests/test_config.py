@@ -2,6 +2,7 @@ import pytest
 
 from swarm_nf_ros.config import (
     LearnerConfig,
+    RewardConfig,
     ScenarioConfig,
     apply_overrides,
     load_yaml,
@@ -19,7 +20,7 @@ def test_learner_defaults_are_table_i():
 
 
 def test_reward_defaults_are_table_i():
-    r = get_scenario("paper-b-swarm").rewards
+    r = get_scenario("paper-b-swarm-printed").rewards
     assert (r.goal, r.crash, r.r_swarm, r.r_a_swarm, r.min_dis, r.max_dis) == (
         100.0, -1.0, 1.0, -1.0, 1.5, 3.0,
     )
@@ -57,6 +58,10 @@ def test_unknown_scenario_names_the_known_ones():
         ("world.goals=[{x: [5, 2], y: [1, 1]}]", "min <= max"),
         ("rewards.max_dis=1", "rewards.max_dis: must be >= min_dis"),
         ("rewards.swarm=yes please", "rewards.swarm: must be true or false"),
+        ("rewards.swarm_rule=both", r"rewards.swarm_rule: must be one of \['printed'"),
+        ("rewards.swarm_rule=1", "rewards.swarm_rule: must be one of"),
+        ("rewards.shaping_gamma=1.5", r"rewards.shaping_gamma: must be in \[0, 1\]"),
+        ("rewards.shaping_gamma=.nan", "rewards.shaping_gamma: must be a finite number"),
         ("experiment.runs=0", "experiment.runs"),
         ("experiment.episodes=1.5", "experiment.episodes: must be an integer"),
     ],
@@ -64,6 +69,22 @@ def test_unknown_scenario_names_the_known_ones():
 def test_bad_values_name_the_field(override, message):
     with pytest.raises(ConfigError, match=message):
         apply_overrides(get_scenario("paper-b-swarm"), [parse_override(override)])
+
+
+def test_swarm_rule_defaults_and_presets():
+    assert RewardConfig().swarm_rule == "printed" and RewardConfig().shaping_gamma is None
+    assert get_scenario("paper-b-swarm-printed").rewards == RewardConfig(swarm=True)
+    printed = get_scenario("paper-b-swarm-printed")
+    assert printed.world == get_scenario("paper-b-swarm").world
+    for name in ("paper-b-swarm", "paper-c3", "paper-c4", "paper-d"):
+        r = get_scenario(name).rewards
+        assert (r.swarm, r.swarm_rule, r.r_swarm, r.r_a_swarm) == (
+            True, "transition", 0.02, -0.02,
+        ), name
+    ok = apply_overrides(get_scenario("paper-b-swarm"), [
+        parse_override("rewards.swarm_rule=shaping"), parse_override("rewards.shaping_gamma=1"),
+    ])
+    assert ok.rewards.swarm_rule == "shaping" and ok.rewards.shaping_gamma == 1.0
 
 
 def test_swarm_rewards_need_two_agents():

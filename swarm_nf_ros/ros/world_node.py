@@ -70,7 +70,7 @@ class WorldNode(Node):
         self.settings: WorldSettings = read_world_settings(self)
         s = self.settings
         sc = s.scenario
-        self.env = GridWorld(sc.world, sc.rewards)
+        self.env = GridWorld(sc.world, sc.rewards, sc.learner.gamma)
         self.env.reset(seed=np.random.SeedSequence(sc.experiment.seed, spawn_key=(0,)))
         self.names = list(self.env.possible_agents)
         self.n_agents = len(self.names)

@@ -11,10 +11,20 @@ Rules (the paper leaves the collision rules unstated; these are ours, see the RE
 * An agent entering a goal area gets r_goal and arrives: its episode ends, it leaves the arena
   (it blocks nobody and counts in nobody's swarm distance) and waits for the others.
 * Swarm term (Eq. 13-15): after the moves, each agent that was travelling at the start of the step
-  gets +r_swarm if D, the distance to its nearest other such agent, satisfies
-  min_dis <= D <= max_dis (Eq. 14), and r_a-swarm otherwise. With two agents D is Eq. 13's
-  pairwise distance; with more, "nearest neighbour" keeps both cohesion and separation local.
-  An agent travelling alone gets no swarm term.
+  is "in band" if D, the distance to its nearest other such agent, satisfies
+  min_dis <= D <= max_dis (Eq. 14). With two agents D is Eq. 13's pairwise distance; with more,
+  "nearest neighbour" keeps both cohesion and separation local. ``rewards.swarm_rule`` says
+  what the agent gets for it:
+
+  - ``printed`` (Eq. 15 as printed): +r_swarm in band, r_a-swarm otherwise, on every step.
+    An agent travelling alone gets no swarm term.
+  - ``transition``: +r_swarm on the step the agent comes into band, r_a-swarm on the step it
+    leaves the band, 0 while it stays in or stays out. Before the step, "in band" is judged
+    among the agents travelling then; an agent travelling alone gets no swarm term.
+  - ``shaping``: F = gamma * Phi(s') - Phi(s), Phi = r_swarm in band, r_a-swarm out of band,
+    0 for an agent that has arrived (terminal) or travels alone. Phi(s') is judged among the
+    agents still travelling after the step, so the sum of F over an episode telescopes to
+    gamma^T Phi(s_T) - Phi(s_0) whatever the route.
 * The episode ends when every agent has arrived, or is truncated at ``max_steps``.
 """
 
@@ -49,9 +59,20 @@ class GridWorld:
 
     metadata: dict[str, Any] = {"name": "swarm_nf_grid_v0", "is_parallelizable": True}
 
-    def __init__(self, world: WorldConfig, rewards: RewardConfig) -> None:
+    def __init__(
+        self, world: WorldConfig, rewards: RewardConfig, gamma: float | None = None
+    ) -> None:
+        """``gamma``: the learners' discount, used by ``swarm_rule: shaping`` unless
+        ``rewards.shaping_gamma`` is set (one of the two is needed for that rule)."""
         self.world = world
         self.rewards = rewards
+        shaping_gamma = rewards.shaping_gamma if rewards.shaping_gamma is not None else gamma
+        if rewards.swarm and rewards.swarm_rule == "shaping" and shaping_gamma is None:
+            raise ValueError("swarm_rule shaping needs gamma or rewards.shaping_gamma")
+        self.shaping_gamma = 1.0 if shaping_gamma is None else float(shaping_gamma)
+        self._band_before: dict[str, bool | None] = {}
+        """Per travelling agent, in band among the agents travelling before the next step
+        (None: alone). Used by ``transition`` and ``shaping``."""
         self.possible_agents = [f"agent_{i}" for i in range(world.n_agents)]
         self.agents: list[str] = []
         self.positions: dict[str, Position] = {}
@@ -81,6 +102,7 @@ class GridWorld:
         self.positions = {a: (float(x), float(y)) for a, (x, y) in zip(self.agents, starts)}
         self.step_count = 0
         self.swarm_in_band = self._all_in_band(self.agents)
+        self._band_before = self._band_states(self.agents)
         return dict(self.positions), {a: {} for a in self.agents}
 
     def step(
@@ -133,12 +155,28 @@ class GridWorld:
         in_band: dict[str, bool | None] = dict.fromkeys(active)
         if len(active) > 1:
             for a in active:
-                in_band[a] = ok = self._in_band(a, active)
-                if r.swarm:
-                    rewards[a] += r.r_swarm if ok else r.r_a_swarm  # Eq. 15
+                in_band[a] = self._in_band(a, active)
             self.swarm_in_band = all(in_band.values())
         else:
             self.swarm_in_band = False
+        still = [a for a in active if not arrived[a]]
+        band_after = self._band_states(still)
+        if r.swarm:
+            rule = r.swarm_rule
+            for a in active:
+                now = in_band[a]
+                if rule == "printed":
+                    if now is not None:
+                        rewards[a] += r.r_swarm if now else r.r_a_swarm  # Eq. 15
+                elif rule == "transition":
+                    before = self._band_before.get(a)
+                    if now is not None and before is not None and now != before:
+                        rewards[a] += r.r_swarm if now else r.r_a_swarm
+                else:  # shaping
+                    phi_before = self._potential(self._band_before.get(a))
+                    phi_after = self._potential(band_after.get(a))
+                    rewards[a] += self.shaping_gamma * phi_after - phi_before
+        self._band_before = band_after
 
         truncated = self.step_count >= self.world.max_steps
         truncs = {a: truncated and not arrived[a] for a in active}
@@ -187,6 +225,18 @@ class GridWorld:
     def _in_band(self, agent: str, among: list[str]) -> bool:
         d = self.nearest_distance(agent, among)
         return d is not None and self.rewards.min_dis <= d <= self.rewards.max_dis  # Eq. 14
+
+    def _band_states(self, among: list[str]) -> dict[str, bool | None]:
+        """Per agent of ``among``: in band among them, None when it is alone."""
+        if len(among) < 2:
+            return dict.fromkeys(among)
+        return {a: self._in_band(a, among) for a in among}
+
+    def _potential(self, band: bool | None) -> float:
+        """Phi of ``swarm_rule: shaping``: 0 when alone or arrived (``band`` None)."""
+        if band is None:
+            return 0.0
+        return self.rewards.r_swarm if band else self.rewards.r_a_swarm
 
     def _all_in_band(self, among: list[str]) -> bool:
         return len(among) > 1 and all(self._in_band(a, among) for a in among)

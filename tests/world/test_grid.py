@@ -126,3 +126,75 @@ def test_reset_returns_to_the_starts():
 def test_shortest_steps_match_the_paper():
     assert _world([(1, 1)]).shortest_steps() == [70]
     assert _world([(1, 4), (3, 1)], goal=((31, 36), (31, 36))).shortest_steps() == [57, 58]
+
+
+# --- rewards.swarm_rule ---------------------------------------------------------------------
+
+
+def test_transition_rule_rewards_entering_and_leaving_only():
+    env = _world([(1, 1), (5, 1)], swarm=True, swarm_rule="transition")  # D = 4: out of band
+    _, rew, _, _, info = env.step({"agent_0": UP, "agent_1": UP})  # staying out: D = 4
+    assert rew == {"agent_0": 0.0, "agent_1": 0.0} and info["agent_0"].in_band is False
+    _, rew, _, _, info = env.step({"agent_0": RIGHT, "agent_1": None})  # into band: D = 3
+    assert rew == {"agent_0": 1.0, "agent_1": 1.0} and info["agent_0"].in_band
+    _, rew, _, _, _ = env.step({"agent_0": UP, "agent_1": UP})  # staying in band: D = 3
+    assert rew == {"agent_0": 0.0, "agent_1": 0.0} and env.swarm_in_band
+    _, rew, _, _, _ = env.step({"agent_0": LEFT, "agent_1": UP})  # leaving: D = 4
+    assert rew == {"agent_0": -1.0, "agent_1": -1.0} and not env.swarm_in_band
+
+
+def test_transition_rule_uses_the_configured_magnitudes_and_adds_to_a_crash():
+    env = _world(
+        [(1, 1), (5, 1)], swarm=True, swarm_rule="transition", r_swarm=0.1, r_a_swarm=-0.1
+    )
+    _, rew, _, _, _ = env.step({"agent_0": LEFT, "agent_1": LEFT})  # crash; into band D = 3
+    assert rew == {"agent_0": pytest.approx(-1.0 + 0.1), "agent_1": pytest.approx(0.1)}
+    _, rew, _, _, _ = env.step({"agent_0": DOWN, "agent_1": RIGHT})  # crash; leaving D = 4
+    assert rew == {"agent_0": pytest.approx(-1.0 - 0.1), "agent_1": pytest.approx(-0.1)}
+
+
+def test_transition_rule_starting_in_band_gives_nothing_for_staying():
+    env = _world([(1, 1), (3, 1)], swarm=True, swarm_rule="transition")  # D = 2 at the start
+    _, rew, _, _, _ = env.step({"agent_0": UP, "agent_1": UP})
+    assert rew == {"agent_0": 0.0, "agent_1": 0.0}
+
+
+def test_transition_rule_gives_nothing_to_an_agent_travelling_alone():
+    env = _world([(35, 36), (33, 36)], swarm=True, swarm_rule="transition")  # D = 2
+    _, rew, term, _, _ = env.step({"agent_0": RIGHT, "agent_1": DOWN})  # D = sqrt(10): leaving
+    assert term["agent_0"] and rew == {"agent_0": 100.0 - 1.0, "agent_1": -1.0}
+    _, rew, _, _, info = env.step({"agent_1": DOWN})
+    assert rew == {"agent_1": 0.0} and info["agent_1"].in_band is None
+
+
+def test_shaping_rule_is_gamma_phi_next_minus_phi():
+    env = GridWorld(
+        WorldConfig(starts=((1.0, 1.0), (5.0, 1.0)), goals=(Rect(x=(36, 36), y=(36, 36)),)),
+        RewardConfig(swarm=True, swarm_rule="shaping"),
+        gamma=0.9,
+    )
+    env.reset(seed=0)  # D = 4: Phi = -1
+    _, rew, _, _, _ = env.step({"agent_0": RIGHT, "agent_1": None})  # into band: Phi' = 1
+    assert rew["agent_0"] == pytest.approx(0.9 * 1 + 1) and rew["agent_1"] == rew["agent_0"]
+    _, rew, _, _, _ = env.step({"agent_0": UP, "agent_1": UP})  # staying in band
+    assert rew["agent_0"] == pytest.approx(0.9 - 1)
+    _, rew, _, _, _ = env.step({"agent_0": LEFT, "agent_1": UP})  # leaving
+    assert rew["agent_0"] == pytest.approx(-0.9 - 1)
+    _, rew, _, _, _ = env.step({"agent_0": UP, "agent_1": UP})  # staying out
+    assert rew["agent_0"] == pytest.approx(-0.9 + 1)
+
+
+def test_shaping_rule_ends_at_phi_zero_on_arrival_and_for_the_one_left_alone():
+    env = _world([(35, 36), (33, 36)], swarm=True, swarm_rule="shaping", shaping_gamma=0.5)
+    _, rew, _, _, _ = env.step({"agent_0": RIGHT, "agent_1": None})  # Phi was 1 for both
+    assert rew == {"agent_0": pytest.approx(100.0 - 1.0), "agent_1": pytest.approx(-1.0)}
+    _, rew, _, _, _ = env.step({"agent_1": DOWN})
+    assert rew == {"agent_1": 0.0}
+
+
+def test_shaping_rule_needs_a_gamma():
+    cfg = WorldConfig(starts=((1.0, 1.0), (3.0, 1.0)))
+    with pytest.raises(ValueError, match="gamma"):
+        GridWorld(cfg, RewardConfig(swarm=True, swarm_rule="shaping"))
+    assert GridWorld(cfg, RewardConfig(swarm=True, swarm_rule="shaping", shaping_gamma=0.5),
+                     gamma=0.9).shaping_gamma == 0.5
