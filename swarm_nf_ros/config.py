@@ -47,7 +47,7 @@ __all__ = [
 ]
 
 ActorNormalization = Literal["firing", "weights"]
-SwarmRule = Literal["printed", "transition", "shaping"]
+SwarmRule = Literal["printed", "transition", "shaping", "new_cell"]
 
 
 def _require(condition: bool, name: str, message: str, value: object) -> None:
@@ -199,7 +199,9 @@ class RewardConfig:
       0 while staying in or staying out.
     * ``shaping``: potential-based shaping F = gamma * Phi(s') - Phi(s) with Phi = r_swarm in
       band, r_a-swarm out of band and 0 once the agent arrived or travels alone (Ng et al.
-      1999); gamma is ``shaping_gamma``, or the learner's gamma when that is unset."""
+      1999); gamma is ``shaping_gamma``, or the learner's gamma when that is unset.
+    * ``new_cell``: Eq. 15's +r_swarm / r_a-swarm, but only on a step into a cell the agent has
+      not been in during this episode, so hovering or looping collects nothing."""
     shaping_gamma: float | None = None
     """gamma of ``swarm_rule: shaping``; None (the default) takes ``learner.gamma``."""
 

@@ -25,6 +25,8 @@ Rules (the paper leaves the collision rules unstated; these are ours, see the RE
     0 for an agent that has arrived (terminal) or travels alone. Phi(s') is judged among the
     agents still travelling after the step, so the sum of F over an episode telescopes to
     gamma^T Phi(s_T) - Phi(s_0) whatever the route.
+  - ``new_cell``: as ``printed``, but only on a step into a cell the agent has not been in
+    during this episode (a crashed agent stays, so it gets none).
 * The episode ends when every agent has arrived, or is truncated at ``max_steps``.
 """
 
@@ -73,6 +75,8 @@ class GridWorld:
         self._band_before: dict[str, bool | None] = {}
         """Per travelling agent, in band among the agents travelling before the next step
         (None: alone). Used by ``transition`` and ``shaping``."""
+        self._visited: dict[str, set[Position]] = {}
+        """Per agent, the cells it has been in this episode. Used by ``new_cell``."""
         self.possible_agents = [f"agent_{i}" for i in range(world.n_agents)]
         self.agents: list[str] = []
         self.positions: dict[str, Position] = {}
@@ -103,6 +107,7 @@ class GridWorld:
         self.step_count = 0
         self.swarm_in_band = self._all_in_band(self.agents)
         self._band_before = self._band_states(self.agents)
+        self._visited = {a: {p} for a, p in self.positions.items()}
         return dict(self.positions), {a: {} for a in self.agents}
 
     def step(
@@ -172,11 +177,17 @@ class GridWorld:
                     before = self._band_before.get(a)
                     if now is not None and before is not None and now != before:
                         rewards[a] += r.r_swarm if now else r.r_a_swarm
+                elif rule == "new_cell":
+                    seen = self._visited[a]
+                    if now is not None and pos[a] not in seen:
+                        rewards[a] += r.r_swarm if now else r.r_a_swarm
                 else:  # shaping
                     phi_before = self._potential(self._band_before.get(a))
                     phi_after = self._potential(band_after.get(a))
                     rewards[a] += self.shaping_gamma * phi_after - phi_before
         self._band_before = band_after
+        for a in active:
+            self._visited[a].add(pos[a])
 
         truncated = self.step_count >= self.world.max_steps
         truncs = {a: truncated and not arrived[a] for a in active}

@@ -198,3 +198,18 @@ def test_shaping_rule_needs_a_gamma():
         GridWorld(cfg, RewardConfig(swarm=True, swarm_rule="shaping"))
     assert GridWorld(cfg, RewardConfig(swarm=True, swarm_rule="shaping", shaping_gamma=0.5),
                      gamma=0.9).shaping_gamma == 0.5
+
+
+def test_new_cell_rule_pays_only_for_cells_not_visited_this_episode():
+    env = _world([(1, 1), (3, 1)], swarm=True, swarm_rule="new_cell")  # D = 2: in band
+    _, rew, _, _, _ = env.step({"agent_0": UP, "agent_1": UP})  # new cells, in band
+    assert rew == {"agent_0": 1.0, "agent_1": 1.0}
+    _, rew, _, _, _ = env.step({"agent_0": DOWN, "agent_1": DOWN})  # back: visited, in band
+    assert rew == {"agent_0": 0.0, "agent_1": 0.0}
+    _, rew, _, _, _ = env.step({"agent_0": LEFT, "agent_1": RIGHT})  # crash stays; (4,1) new, D=3
+    assert rew == {"agent_0": -1.0, "agent_1": 1.0}
+    _, rew, _, _, _ = env.step({"agent_0": None, "agent_1": RIGHT})  # (5,1) new, D = 4: out
+    assert rew == {"agent_0": 0.0, "agent_1": -1.0}
+    env.reset()
+    _, rew, _, _, _ = env.step({"agent_0": UP, "agent_1": UP})  # a new episode forgets
+    assert rew == {"agent_0": 1.0, "agent_1": 1.0}
