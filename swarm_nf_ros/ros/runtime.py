@@ -21,7 +21,10 @@ from rclpy.task import Future
 
 from swarm_nf_ros.errors import SwarmNfError
 
-__all__ = ["InProcessRun", "make_executor", "run_in_process", "run_single_node", "spin_until"]
+__all__ = [
+    "InProcessRun", "make_executor", "run_in_process", "run_single_node", "spin_until",
+    "spin_until_done",
+]
 
 EXIT_FAILED = 1
 EXIT_BAD_INPUT = 2
@@ -65,6 +68,18 @@ def use_fast_discovery(env: dict[str, str] | None = None) -> None:
     """Point Fast DDS at our discovery profile unless the user chose one (before rclpy.init)."""
     target = os.environ if env is None else env
     target.setdefault("FASTRTPS_DEFAULT_PROFILES_FILE", str(DISCOVERY_PROFILE))
+
+
+def spin_until_done(executor: Executor, future: Future, timeout_s: float | None = None) -> bool:
+    """Spin until ``future`` completes (or ``timeout_s`` passes), letting the executor run its
+    callbacks back to back in between (no Python round trip per callback, as spin_once has)."""
+    deadline = None if timeout_s is None else time.monotonic() + timeout_s
+    while not future.done():
+        left = 0.5 if deadline is None else min(0.5, deadline - time.monotonic())
+        if left <= 0:
+            return False
+        executor.spin_until_future_complete(future, timeout_sec=left)
+    return True
 
 
 def _bad_input(label: str, exc: BaseException) -> int:
@@ -117,7 +132,7 @@ def _run_single_node(
         executor = make_executor()
         executor.add_node(typing.cast(Node, node))
         try:
-            spin_until(executor, node.done.done)
+            spin_until_done(executor, node.done)
             # e.g. the world lets the agents hear the last event before its writers go away.
             spin_until(executor, node.ready_to_exit, LINGER_S)
         except (KeyboardInterrupt, ExternalShutdownException):
