@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
 from typing import Any
@@ -32,11 +33,13 @@ def plot_bag(path: Path, out: Path, chosen: str | None) -> tuple[list[Path], lis
     written: list[Path] = []
     if not rows:
         return written, [*damage, f"{path}: no complete episode recorded"]
-    name = BagReader(path).custom.get("swarm_nf.scenario", path.name)
+    custom = BagReader(path).custom
+    name = custom.get("swarm_nf.scenario", path.name)
     written.append(plot_learning_curve({name: [[r.steps for r in rows]]},
                                        out / "learning_curve.png", f"{name}: steps per trial"))
     picks = [int(e) for e in chosen.split(",")] if chosen else [rows[0].episode, rows[-1].episode]
-    config: dict[str, Any] = {"world": {"width": 36, "height": 36, "goals": []}}
+    world = json.loads(custom["swarm_nf.world"]) if "swarm_nf.world" in custom else {}
+    config: dict[str, Any] = {"world": {"width": 36, "height": 36, "goals": [], **world}}
     by_episode = {r.episode: r for r in rows}
     for e in picks:
         if e in by_episode:

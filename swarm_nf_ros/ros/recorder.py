@@ -7,6 +7,7 @@ and re-encoded. The bag is finalised when the world announces the end (or on SIG
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 import time
 from collections.abc import Sequence
@@ -23,6 +24,7 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rosgraph_msgs.msg import Clock
 
 from swarm_nf_ros.bag.writer import BagWriter, QosSpec
+from swarm_nf_ros.config import to_mapping
 from swarm_nf_ros.ros import convert
 from swarm_nf_ros.ros.params import _SCENARIO_PARAMS, _declare, _scenario
 from swarm_nf_ros.ros.topics import (
@@ -103,6 +105,7 @@ class RecorderNode(Node):
                 "swarm_nf.seed": str(scenario.experiment.seed),
                 "swarm_nf.min_dis": repr(scenario.rewards.min_dis),
                 "swarm_nf.max_dis": repr(scenario.rewards.max_dis),
+                "swarm_nf.world": json.dumps(to_mapping(scenario.world)),
             },
         )
         for topic, cls, qos in system_topics(n):
