@@ -27,7 +27,7 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            "swarm-nf = swarm_nf_ros.cli:main",
+            "swarm-nf = swarm_nf_ros.cli:script",
             "world_node = swarm_nf_ros.ros.world_node:script",
             "agent_node = swarm_nf_ros.ros.agent_node:script",
             "recorder = swarm_nf_ros.ros.recorder:script",

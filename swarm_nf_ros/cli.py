@@ -7,6 +7,7 @@ and returns 2.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 import typing
@@ -294,5 +295,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 130
 
 
+def script() -> None:
+    """The console script: everything is written and closed when main() returns, so the
+    process ends at once, without waiting on DDS teardown (see swarm_nf_ros.ros.runtime)."""
+    code = main()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    script()

@@ -29,6 +29,8 @@ from swarm_nf_ros.errors import SwarmNfError
 __all__ = ["LaunchOptions", "launch", "pick_free_domain"]
 
 _STOP_GRACE_S = 10.0
+_LINGERING: list[Any] = []
+"""Monitors whose DDS teardown is left to the end of the process (see ``_Monitor.close``)."""
 
 
 @dataclass(frozen=True)
@@ -165,11 +167,18 @@ class _Monitor:
     def spin_once(self, timeout_s: float) -> None:
         self.executor.spin_once(timeout_sec=timeout_s)
 
-    def close(self) -> None:
+    def close(self, destroy: bool = True) -> None:
+        """``destroy=False`` leaves the node's DDS participant to the end of the process: the
+        children have just exited, and Fast DDS 2.14 can spin forever in ``destroy_node`` when a
+        peer exits at the same moment."""
         import rclpy
 
         if self.bar is not None:
             self.bar.close()
+        if not destroy:
+            _LINGERING.append(self)
+            rclpy.try_shutdown(context=self.context)
+            return
         self.executor.remove_node(self.node)
         self.node.destroy_node()
         if self._owns_context:
@@ -236,7 +245,7 @@ def _launch_processes(opts: LaunchOptions, env: dict[str, str], domain_id: int) 
         interrupted = True
     finally:
         _stop(procs)
-        monitor.close()
+        monitor.close(destroy=False)
     codes = {name: p.returncode for name, p in procs.items()}
     return _report(opts, monitor, codes, domain_id, t0, interrupted)
 
