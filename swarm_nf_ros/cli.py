@@ -298,6 +298,10 @@ def main(argv: Sequence[str] | None = None) -> int:
 def script() -> None:
     """The console script: everything is written and closed when main() returns, so the
     process ends at once, without waiting on DDS teardown (see swarm_nf_ros.ros.runtime)."""
+    import faulthandler
+    import signal
+
+    faulthandler.register(signal.SIGUSR1)  # `kill -USR1 <pid>` prints every thread's stack
     code = main()
     sys.stdout.flush()
     sys.stderr.flush()

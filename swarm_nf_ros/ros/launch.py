@@ -177,7 +177,6 @@ class _Monitor:
             self.bar.close()
         if not destroy:
             _LINGERING.append(self)
-            rclpy.try_shutdown(context=self.context)
             return
         self.executor.remove_node(self.node)
         self.node.destroy_node()

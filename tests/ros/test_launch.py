@@ -1,5 +1,6 @@
 """`swarm-nf run`: real processes (and one executor) against the headless runner."""
 
+import contextlib
 import json
 import os
 import signal
@@ -132,7 +133,15 @@ def test_ctrl_c_stops_every_child_and_keeps_the_data(domain_id, tmp_path):
         children = _children(launcher.pid)
         assert len(children) == 4  # recorder, world, two agents
         launcher.send_signal(signal.SIGINT)
-        _, stderr = launcher.communicate(timeout=60)
+        try:
+            _, stderr = launcher.communicate(timeout=60)
+        except subprocess.TimeoutExpired:
+            launcher.send_signal(signal.SIGUSR1)  # its stacks, for the failure report
+            with contextlib.suppress(subprocess.TimeoutExpired):
+                launcher.wait(timeout=1)
+            launcher.kill()
+            _, stderr = launcher.communicate(timeout=10)
+            pytest.fail(f"launcher still running 60 s after SIGINT:\n{stderr[-4000:]}")
         node.destroy_node()
         executor.shutdown()
     finally:
