@@ -373,13 +373,17 @@ def launch(opts: LaunchOptions) -> int:
         f"{'in one process' if opts.in_process else 'as processes'}, {exp.episodes} episodes, "
         f"seed {exp.seed}, ROS_DOMAIN_ID={domain_id}"
     )
-    previous = signal.signal(signal.SIGTERM, _terminate_as_interrupt)
+    previous_term = signal.signal(signal.SIGTERM, _terminate_as_interrupt)
+    # Ctrl-C must work even where SIGINT was inherited as ignored (a shell's background job, a
+    # CI runner): a handled signal is also reset to the default in the children at exec.
+    previous_int = signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
         if opts.in_process:
             return _launch_in_process(opts, domain_id)
         return _launch_processes(opts, env, domain_id)
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        signal.signal(signal.SIGTERM, previous_term)
+        signal.signal(signal.SIGINT, previous_int)
 
 
 def _terminate_as_interrupt(_signum: int, _frame: Any) -> None:
