@@ -68,16 +68,8 @@ def test_killing_an_agent_process_ends_the_run_with_a_report(domain_id, tmp_path
          "--out", str(out), "--quiet", "--bag-root", str(tmp_path / "bags")],
         env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )
-    context = Context()
-    rclpy.init(context=context, domain_id=domain_id)
-    ends = []
+    context, executor, node, ends = _watch_events(domain_id)
     try:
-        node = Node("test_watcher", context=context)
-        node.create_subscription(
-            DiagnosticArray, EPISODE, lambda m: ends.append(event_from_msg(m)[1]), EVENT_QOS
-        )
-        executor = make_executor(context)
-        executor.add_node(node)
         # Two episodes ended: agent_1 has saved its learner after the first.
         assert spin_until(executor, lambda: ends.count("end") >= 2, 60), "no 2 episodes in 60 s"
         victim = next(
