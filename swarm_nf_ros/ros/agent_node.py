@@ -178,23 +178,18 @@ class AgentNode(Node):
 
 
 def main(argv: Sequence[str] | None = None, *, hard_exit: bool = False) -> int:
-    from swarm_nf_ros.ros.runtime import run_single_node
-
-    argv = list(sys.argv if argv is None else argv)
-    from rclpy.utilities import remove_ros_args
+    from swarm_nf_ros.ros.runtime import node_main
 
     parser = argparse.ArgumentParser(
         prog="agent_node",
         description="One agent with its own fuzzy actor-critic. ROS parameters after --ros-args.",
     )
     parser.add_argument("--index", type=int, required=True, help="agent index i (node agent_<i>)")
-    try:
-        args = parser.parse_args(remove_ros_args(args=argv)[1:])
-    except SystemExit as exc:
-        return int(exc.code or 0)
-    return run_single_node(
-        lambda: AgentNode(args.index), argv, f"agent_{args.index}", hard_exit=hard_exit
-    )
+
+    def build(args: argparse.Namespace) -> tuple[Any, str]:
+        return (lambda: AgentNode(args.index)), f"agent_{args.index}"
+
+    return node_main(parser, argv, build, hard_exit=hard_exit)
 
 
 def script() -> None:

@@ -143,22 +143,15 @@ class RecorderNode(Node):
 
 
 def main(argv: Sequence[str] | None = None, *, hard_exit: bool = False) -> int:
-    from rclpy.utilities import remove_ros_args
+    from swarm_nf_ros.ros.runtime import node_main
 
-    from swarm_nf_ros.ros.runtime import run_single_node
-
-    argv = list(sys.argv if argv is None else argv)
     parser = argparse.ArgumentParser(
         prog="recorder",
         description="Record every topic of a run into msg_bags/<name>/ (rosbag2 layout, MCAP). "
         "ROS parameters after --ros-args: scenario/config/overrides (for the agent count), "
         "bag_root, bag_name.",
     )
-    try:
-        parser.parse_args(remove_ros_args(args=argv)[1:])
-    except SystemExit as exc:
-        return int(exc.code or 0)
-    return run_single_node(RecorderNode, argv, "recorder", hard_exit=hard_exit)
+    return node_main(parser, argv, lambda _args: (RecorderNode, "recorder"), hard_exit=hard_exit)
 
 
 def script() -> None:

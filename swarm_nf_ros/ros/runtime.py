@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import os
 import sys
 import time
@@ -22,7 +23,7 @@ from rclpy.task import Future
 from swarm_nf_ros.errors import SwarmNfError
 
 __all__ = [
-    "InProcessRun", "make_executor", "run_in_process", "run_single_node", "spin_until",
+    "InProcessRun", "make_executor", "node_main", "run_in_process", "run_single_node", "spin_until",
     "spin_until_done",
 ]
 
@@ -85,6 +86,26 @@ def spin_until_done(executor: Executor, future: Future, timeout_s: float | None 
 def _bad_input(label: str, exc: BaseException) -> int:
     print(f"ERROR: {label}: {exc}", file=sys.stderr)
     return EXIT_BAD_INPUT
+
+
+def node_main(
+    parser: argparse.ArgumentParser,
+    argv: Sequence[str] | None,
+    build: Callable[[argparse.Namespace], tuple[Callable[[], Any], str]],
+    *,
+    hard_exit: bool = False,
+) -> int:
+    """A node script's main(): parse its own arguments (ROS arguments removed), then
+    :func:`run_single_node` with the factory and label ``build`` makes of them."""
+    from rclpy.utilities import remove_ros_args
+
+    argv = list(sys.argv if argv is None else argv)
+    try:
+        args = parser.parse_args(remove_ros_args(args=argv)[1:])
+    except SystemExit as exc:
+        return int(exc.code or 0)
+    factory, label = build(args)
+    return run_single_node(factory, argv, label, hard_exit=hard_exit)
 
 
 def run_single_node(

@@ -295,21 +295,14 @@ class WorldNode(Node):
 
 
 def main(argv: Sequence[str] | None = None, *, hard_exit: bool = False) -> int:
-    from swarm_nf_ros.ros.runtime import run_single_node
+    from swarm_nf_ros.ros.runtime import node_main
 
-    from rclpy.utilities import remove_ros_args
-
-    argv = list(sys.argv if argv is None else argv)
     parser = argparse.ArgumentParser(
         prog="world_node",
         description="The arena, rewards and sim time. ROS parameters after --ros-args "
         "(-p scenario:=paper-a, --params-file FILE); see the README.",
     )
-    try:
-        parser.parse_args(remove_ros_args(args=argv)[1:])
-    except SystemExit as exc:
-        return int(exc.code or 0)
-    return run_single_node(WorldNode, argv, "world", hard_exit=hard_exit)
+    return node_main(parser, argv, lambda _args: (WorldNode, "world"), hard_exit=hard_exit)
 
 
 def script() -> None:
