@@ -71,11 +71,19 @@ def use_fast_discovery(env: dict[str, str] | None = None) -> None:
     target.setdefault("FASTRTPS_DEFAULT_PROFILES_FILE", str(DISCOVERY_PROFILE))
 
 
-def spin_until_done(executor: Executor, future: Future, timeout_s: float | None = None) -> bool:
+def spin_until_done(
+    executor: Executor,
+    future: Future,
+    timeout_s: float | None = None,
+    context: Context | None = None,
+) -> bool:
     """Spin until ``future`` completes (or ``timeout_s`` passes), letting the executor run its
     callbacks back to back in between (no Python round trip per callback, as spin_once has)."""
     deadline = None if timeout_s is None else time.monotonic() + timeout_s
+    context = rclpy.get_default_context() if context is None else context
     while not future.done():
+        if not context.ok():  # shut down by a signal handler: spinning would return at once
+            raise ExternalShutdownException()
         left = 0.5 if deadline is None else min(0.5, deadline - time.monotonic())
         if left <= 0:
             return False
