@@ -209,7 +209,9 @@ def _stop(procs: dict[str, subprocess.Popen[bytes]]) -> None:
             p.wait()
 
 
-def _launch_processes(opts: LaunchOptions, env: dict[str, str], domain_id: int) -> int:
+def _launch_processes(
+    opts: LaunchOptions, env: dict[str, str], domain_id: int, stop: _StopRequest
+) -> int:
     logs = opts.out_dir / "logs"
     logs.mkdir(parents=True, exist_ok=True)
     params_file = opts.out_dir / "params.yaml"
@@ -227,29 +229,29 @@ def _launch_processes(opts: LaunchOptions, env: dict[str, str], domain_id: int) 
     monitor = _Monitor(domain_id, opts.scenario.experiment.episodes, opts.progress,
                        opts.scenario.name)
     procs: dict[str, subprocess.Popen[bytes]] = {}
-    interrupted = False
     try:
         for name, cmd in commands.items():
+            if stop.requested:
+                break
             with open(logs / f"{name}.log", "wb") as log:
                 procs[name] = subprocess.Popen(
                     cmd, env=env, stdout=log, stderr=subprocess.STDOUT,
                     preexec_fn=_die_with_parent,
                 )
-        while procs["world"].poll() is None:
+        while not stop.requested and procs["world"].poll() is None:
             monitor.spin_once(0.1)
         deadline = time.monotonic() + _STOP_GRACE_S
-        while any(p.poll() is None for p in procs.values()) and time.monotonic() < deadline:
+        while (not stop.requested and any(p.poll() is None for p in procs.values())
+               and time.monotonic() < deadline):
             monitor.spin_once(0.1)
-    except KeyboardInterrupt:
-        interrupted = True
     finally:
         _stop(procs)
         monitor.close(destroy=False)
     codes = {name: p.returncode for name, p in procs.items()}
-    return _report(opts, monitor, codes, domain_id, t0, interrupted)
+    return _report(opts, monitor, codes, domain_id, t0, stop.requested)
 
 
-def _launch_in_process(opts: LaunchOptions, domain_id: int) -> int:
+def _launch_in_process(opts: LaunchOptions, domain_id: int, stop: _StopRequest) -> int:
     from rclpy.parameter import Parameter
 
     from swarm_nf_ros.ros.runtime import run_in_process, spin_until
@@ -273,14 +275,13 @@ def _launch_in_process(opts: LaunchOptions, domain_id: int) -> int:
     )
     monitor = _Monitor(domain_id, opts.scenario.experiment.episodes, opts.progress,
                        opts.scenario.name, run)
-    interrupted = False
     try:
-        run.spin()
-        spin_until(run.executor, lambda: monitor.final is not None, 2.0)  # the last events
-    except KeyboardInterrupt:
-        interrupted = True
-        for agent in run.agents:
-            agent.on_shutdown()
+        spin_until(run.executor, lambda: stop.requested or run.finished())
+        if stop.requested:
+            for agent in run.agents:
+                agent.on_shutdown()
+        else:
+            spin_until(run.executor, lambda: monitor.final is not None, 2.0)  # the last events
     finally:
         monitor.close()
         run.close()
@@ -288,7 +289,7 @@ def _launch_in_process(opts: LaunchOptions, domain_id: int) -> int:
              **{f"agent_{a.index}": 0 for a in run.agents}}
     if run.recorder is not None:
         codes["recorder"] = 0
-    return _report(opts, monitor, codes, domain_id, t0, interrupted)
+    return _report(opts, monitor, codes, domain_id, t0, stop.requested)
 
 
 def _rate(episodes: list[dict[str, Any]], monitor: _Monitor) -> float | None:
@@ -373,22 +374,33 @@ def launch(opts: LaunchOptions) -> int:
         f"{'in one process' if opts.in_process else 'as processes'}, {exp.episodes} episodes, "
         f"seed {exp.seed}, ROS_DOMAIN_ID={domain_id}"
     )
-    previous_term = signal.signal(signal.SIGTERM, _terminate_as_interrupt)
+    stop = _StopRequest()
     # Ctrl-C must work even where SIGINT was inherited as ignored (a shell's background job, a
     # CI runner): a handled signal is also reset to the default in the children at exec.
-    previous_int = signal.signal(signal.SIGINT, signal.default_int_handler)
+    previous = {sig: signal.signal(sig, stop.handle) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
         if opts.in_process:
-            return _launch_in_process(opts, domain_id)
-        return _launch_processes(opts, env, domain_id)
+            return _launch_in_process(opts, domain_id, stop)
+        return _launch_processes(opts, env, domain_id, stop)
     finally:
-        signal.signal(signal.SIGTERM, previous_term)
-        signal.signal(signal.SIGINT, previous_int)
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
 
 
-def _terminate_as_interrupt(_signum: int, _frame: Any) -> None:
-    """SIGTERM stops a run the way Ctrl-C does: every child is stopped, the report written."""
-    raise KeyboardInterrupt
+class _StopRequest:
+    """SIGINT or SIGTERM stops a run: every child is stopped and the report written.
+
+    The handler only sets a flag that the launcher's loops test between short spins. Raising
+    KeyboardInterrupt from it instead would land wherever the main thread happens to be, which
+    includes rclpy callbacks and executor internals; a clean-clone CI run once lost it there
+    and exited 1 instead of 130.
+    """
+
+    def __init__(self) -> None:
+        self.requested = False
+
+    def handle(self, _signum: int, _frame: Any) -> None:
+        self.requested = True
 
 
 def _die_with_parent() -> None:

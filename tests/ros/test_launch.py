@@ -140,7 +140,7 @@ def test_ctrl_c_stops_every_child_and_keeps_the_data(domain_id, tmp_path):
         if launcher.poll() is None:
             launcher.kill()
         rclpy.try_shutdown(context=context)
-    assert launcher.returncode == 130
+    assert launcher.returncode == 130, stderr[-4000:]
     assert "interrupted; every node was stopped" in stderr
     assert not [c for c in children if Path(f"/proc/{c}").exists()]
     assert json.loads((out / "run.json").read_text())["episodes"]
