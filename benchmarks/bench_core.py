@@ -3,6 +3,9 @@
 1. Cost of one learner step (act + update, Eq. 1-12) at rule counts from 10 to 3000, windowed
    (what the code does) next to a naive evaluation of every rule (numpy, O(K)); the ratio of the
    3000-rule cost to the 10-rule cost says whether a step is flat in K.
+   The same for the continuous learner (Section 3.2: sigma 0.5, combined moves, Eq. 7-9), whose
+   window holds every rule within 9.6 sigma of the input in each dimension: its cost grows until
+   the net is wider than the window (about 14 x 14 rules) and is flat from there on.
 2. Agent-steps/s of the learner alone, and of whole episodes in the grid world.
 3. Optionally (``--paper-a``) the wall time of the full paper-a reproduction, 10 runs x 2000
    trials over all cores.
@@ -63,6 +66,34 @@ def windowed_step_cost(k: int, steps: int, jitter: float = 0.0) -> tuple[int, fl
     return learner.net.n_rules, (time.perf_counter() - t0) / (len(path) - 1)
 
 
+def continuous_step_cost(k: int, steps: int, seed: int = 0) -> tuple[int, float]:
+    """One continuous learner step (Table II preset) on a net of about ``k`` rules: membership
+    functions 0.7 apart (just over the growth distance at sigma 0.5, F 0.4) on a square, and a
+    walk of unit moves in random directions inside it (no growth while timing)."""
+    from swarm_nf_ros.scenarios import TABLE_II
+
+    side = max(2, round(math.sqrt(k)))
+    spacing = 0.7
+    learner = FuzzyActorCritic(TABLE_II, 2, np.random.default_rng(seed))
+    for i in range(side):
+        learner.reset((i * spacing, i * spacing))
+    extent = (side - 1) * spacing
+    rng = np.random.default_rng(seed + 1)
+    pos = np.array([extent / 2, extent / 2])
+    path = []
+    for angle in rng.uniform(0, 2 * math.pi, steps):
+        pos = np.clip(pos + (math.cos(angle), math.sin(angle)), 0.0, extent)
+        path.append((float(pos[0]), float(pos[1])))
+    learner.reset(path[0])
+    rules = learner.net.n_rules
+    t0 = time.perf_counter()
+    for x in path[1:]:
+        learner.act()
+        learner.update(0.0, x, False)
+    assert learner.net.n_rules == rules, "the net grew while timing"
+    return rules, (time.perf_counter() - t0) / (len(path) - 1)
+
+
 def naive_step_cost(k: int, steps: int) -> float:
     """The same steps with Eq. 2, 4, 5, 11, 12 summed over every rule."""
     learner, side = _learner_with_rules(k)
@@ -113,6 +144,18 @@ def main(argv: list[str] | None = None) -> int:
               f"{naive / cost:>15.1f}")
     print(f"windowed cost ratio, 3000 rules / 10 rules: {costs[3000] / costs[10]:.2f}"
           f" (new inputs: {fresh_costs[3000] / fresh_costs[10]:.2f}; target <= 1.2)")
+
+    print("\ncontinuous learner (Table II preset: sigma 0.5, combined moves, Eq. 7-9)")
+    print(f"{'rules':>7} {'us per step':>12}")
+    ccosts = {}
+    for k in (9, 100, 400, 1000, 2500, 3025):
+        runs = [continuous_step_cost(k, max(2000, args.steps // 4)) for _ in range(args.repeats)]
+        rules, cost = runs[0][0], min(c for _, c in runs)
+        ccosts[k] = cost
+        print(f"{rules:>7} {cost * 1e6:>12.2f}")
+    print(f"continuous cost ratio, 3025 rules / 400 rules: {ccosts[3025] / ccosts[400]:.2f}"
+          f" (flat once the net is wider than the window); 3025 / 9: "
+          f"{ccosts[3025] / ccosts[9]:.1f}")
 
     print("\n2. throughput")
     _, cost = windowed_step_cost(1296, args.steps)

@@ -48,6 +48,9 @@ __all__ = [
 
 ActorNormalization = Literal["firing", "weights"]
 SwarmRule = Literal["printed", "transition", "shaping", "new_cell"]
+Space = Literal["grid", "continuous"]
+ActionMode = Literal["discrete", "combined"]
+Segment = tuple[tuple[float, float], tuple[float, float]]
 
 
 def _require(condition: bool, name: str, message: str, value: object) -> None:
@@ -84,6 +87,14 @@ class LearnerConfig:
     actor_normalization: ActorNormalization = "firing"
     """Denominator of Eq. 5: ``firing`` divides by sum_k phi_k (as Eq. 4 does), ``weights``
     by sum_k w_kj as printed. See the README, "Departures from the paper"."""
+    actor_bound: float | None = None
+    """Bounded preferences: with a value b, Eq. 12 keeps every actor weight w_kj in [-b, b], so
+    the Boltzmann policy (Eq. 6) keeps every action's probability above exp(-2b / T) relative to
+    the best. None (the paper): unbounded."""
+    actions: ActionMode = "discrete"
+    """``discrete``: one of the m = 4 moves (Section 3.1). ``combined``: a move in any direction,
+    the linear combination of the two dominant orthogonal directions (Eq. 7-9, Section 3.2);
+    needs ``world.space: continuous``."""
 
     def __post_init__(self) -> None:
         for name in ("sigma", "threshold", "v_init", "w_init", "beta_v", "beta_w", "gamma"):
@@ -106,6 +117,15 @@ class LearnerConfig:
             f"must be one of {list(get_args(ActorNormalization))}",
             self.actor_normalization,
         )
+        if self.actor_bound is not None:
+            _require(
+                math.isfinite(self.actor_bound) and self.actor_bound > 0, "actor_bound",
+                "must be a finite number > 0 or null", self.actor_bound,
+            )
+        _require(
+            self.actions in get_args(ActionMode), "actions",
+            f"must be one of {list(get_args(ActionMode))}", self.actions,
+        )
 
 
 @dataclass(frozen=True)
@@ -125,19 +145,41 @@ class Rect:
     def contains(self, px: float, py: float) -> bool:
         return self.x[0] <= px <= self.x[1] and self.y[0] <= py <= self.y[1]
 
+    @property
+    def bounds(self) -> tuple[float, float, float, float]:
+        """(x_min, x_max, y_min, y_max)."""
+        return (self.x[0], self.x[1], self.y[0], self.y[1])
+
 
 @dataclass(frozen=True)
 class WorldConfig:
-    """The arena (Section 3.1): cells 1..width by 1..height, walls on four sides."""
+    """The arena: the grid of Section 3.1 or the continuous square of Section 3.2.
+
+    ``grid``: cells 1..width by 1..height, walls on four sides, moves of one cell.
+    ``continuous``: the closed square [0, width] x [0, height], moves of ``step_length`` in any
+    direction, internal walls as ``obstacles`` (rectangles) and ``walls`` (segments).
+    """
 
     width: int = 36
     height: int = 36
     starts: tuple[tuple[float, float], ...] = ((1.0, 1.0),)
-    """One start cell per agent; the number of starts is the number of agents."""
+    """One start per agent; the number of starts is the number of agents."""
     goals: tuple[Rect, ...] = (Rect(x=(36.0, 36.0), y=(36.0, 36.0)),)
-    """Goal areas; an agent arrives when its cell lies in any of them."""
+    """Goal areas; an agent arrives when its cell lies in any of them (on the grid) or when its
+    move enters one (continuous)."""
     max_steps: int = 10_000
     """Episode cap: an episode not finished after this many steps is cut and counted as capped."""
+    space: Space = "grid"
+    """``grid`` (Section 3.1) or ``continuous`` (Section 3.2)."""
+    obstacles: tuple[Rect, ...] = ()
+    """Continuous only: closed rectangles no move may touch (a zero-width one is a thin wall)."""
+    walls: tuple[Segment, ...] = ()
+    """Continuous only: wall segments [[x1, y1], [x2, y2]] no move may touch or cross."""
+    step_length: float = 1.0
+    """Continuous only: how far one move goes."""
+    agent_radius: float = 0.25
+    """Continuous only: two agents crash when their centres come closer than twice this at any
+    moment of a step (both move at once, in straight lines)."""
 
     def __post_init__(self) -> None:
         _require(self.width >= 2, "width", "must be an integer >= 2", self.width)
@@ -145,26 +187,64 @@ class WorldConfig:
         _require(len(self.starts) >= 1, "starts", "must name at least one agent", self.starts)
         _require(len(self.goals) >= 1, "goals", "must name at least one goal area", self.goals)
         _require(self.max_steps >= 1, "max_steps", "must be >= 1", self.max_steps)
-        seen: set[tuple[float, float]] = set()
+        _require(
+            self.space in get_args(Space), "space", f"must be one of {list(get_args(Space))}",
+            self.space,
+        )
+        for name in ("step_length", "agent_radius"):
+            _finite(name, getattr(self, name))
+        _require(self.step_length > 0, "step_length", "must be > 0", self.step_length)
+        _require(self.agent_radius >= 0, "agent_radius", "must be >= 0", self.agent_radius)
+        if self.space == "grid":
+            _require(not self.obstacles, "obstacles", "need space: continuous", self.obstacles)
+            _require(not self.walls, "walls", "need space: continuous", self.walls)
+        for i, ((ax, ay), (bx, by)) in enumerate(self.walls):
+            for v in (ax, ay, bx, by):
+                _finite(f"walls[{i}]", v)
+        from swarm_nf_ros.world.geometry import segment_hits_segment  # imports this module
+
+        seen: list[tuple[float, float]] = []
         for i, (x, y) in enumerate(self.starts):
             where = f"starts[{i}]"
-            _require(
-                float(x).is_integer() and float(y).is_integer(),
-                where,
-                "must be whole cell coordinates",
-                [x, y],
-            )
-            _require(
-                1 <= x <= self.width and 1 <= y <= self.height,
-                where,
-                f"must lie inside the arena 1..{self.width} x 1..{self.height}",
-                [x, y],
-            )
-            _require((x, y) not in seen, where, "must differ from the other starts", [x, y])
+            _finite(where, x)
+            _finite(where, y)
+            if self.space == "grid":
+                _require(
+                    float(x).is_integer() and float(y).is_integer(),
+                    where,
+                    "must be whole cell coordinates",
+                    [x, y],
+                )
+                _require(
+                    1 <= x <= self.width and 1 <= y <= self.height,
+                    where,
+                    f"must lie inside the arena 1..{self.width} x 1..{self.height}",
+                    [x, y],
+                )
+                _require((x, y) not in seen, where, "must differ from the other starts", [x, y])
+            else:
+                _require(
+                    0 <= x <= self.width and 0 <= y <= self.height,
+                    where,
+                    f"must lie inside the arena [0, {self.width}] x [0, {self.height}]",
+                    [x, y],
+                )
+                for j, (ox, oy) in enumerate(seen):
+                    _require(
+                        math.hypot(x - ox, y - oy) >= 2 * self.agent_radius, where,
+                        f"is closer than 2 * agent_radius to starts[{j}]", [x, y],
+                    )
+                for k, ob in enumerate(self.obstacles):
+                    _require(not ob.contains(x, y), where, f"lies in obstacles[{k}]", [x, y])
+                for k, (a, b) in enumerate(self.walls):
+                    _require(
+                        not segment_hits_segment((x, y), (0.0, 0.0), a, b), where,
+                        f"lies on walls[{k}]", [x, y],
+                    )
             _require(
                 not any(g.contains(x, y) for g in self.goals), where, "lies in a goal area", [x, y]
             )
-            seen.add((x, y))
+            seen.append((x, y))
 
     @property
     def n_agents(self) -> int:
@@ -185,6 +265,12 @@ class RewardConfig:
     """Added when min_dis <= D <= max_dis, Eq. 14."""
     r_a_swarm: float = -1.0
     """Added otherwise."""
+    a_swarm_distance: bool = False
+    """Table II: out of band the agent gets minus its distance D to its nearest neighbour
+    instead of ``r_a_swarm``."""
+    corner: float | None = None
+    """r_c of Table II, for a crash into a corner (continuous arena: the move's x part alone and
+    its y part alone would each crash). None: corners cost ``crash`` like any wall."""
     min_dis: float = 1.5
     max_dis: float = 3.0
     swarm_rule: SwarmRule = "printed"
@@ -214,6 +300,8 @@ class RewardConfig:
             f"must be one of {list(get_args(SwarmRule))}",
             self.swarm_rule,
         )
+        if self.corner is not None:
+            _finite("corner", self.corner)
         if self.shaping_gamma is not None:
             _finite("shaping_gamma", self.shaping_gamma)
             _require(
@@ -279,6 +367,8 @@ class ScenarioConfig:
         _require(bool(self.name.strip()), "name", "must not be empty", self.name)
         if self.rewards.swarm and self.world.n_agents < 2:
             raise ConfigError("rewards.swarm: swarm rewards need at least two agents in starts")
+        if self.learner.actions == "combined" and self.world.space != "continuous":
+            raise ConfigError("learner.actions: combined moves need world.space: continuous")
 
 
 # --- mapping <-> dataclass ----------------------------------------------------------------

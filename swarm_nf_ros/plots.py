@@ -64,17 +64,10 @@ def plot_routes(
 ) -> Path:
     """Each agent's route on the arena, its start and end, the goal areas and, with two or
     more agents, the swarm centre "+" at every step on which they all travelled."""
-    from matplotlib.patches import Rectangle
-
     plt = _pyplot()
     world = config["world"]
-    width, height = world["width"], world["height"]
     fig, ax = plt.subplots(figsize=(5.2, 5.8), dpi=120)
-    for goal in world["goals"]:
-        (x0, x1), (y0, y1) = goal["x"], goal["y"]
-        ax.add_patch(
-            Rectangle((x0 - 0.5, y0 - 0.5), x1 - x0 + 1, y1 - y0 + 1, color="gold", alpha=0.35)
-        )
+    draw_arena(ax, world)
     for i, route in enumerate(routes):
         pts = np.asarray(route, dtype=float)
         colour = _COLOURS[i % len(_COLOURS)]
@@ -87,13 +80,60 @@ def plot_routes(
         centre = np.mean([np.asarray(r[:together], dtype=float) for r in routes], axis=0)
         ax.plot(centre[:, 0], centre[:, 1], "+", color="black", ms=4, alpha=0.6,
                 label="swarm centre")
-    ax.set_xlim(0.5, width + 0.5)
-    ax.set_ylim(0.5, height + 0.5)
+    ax.set_title(title, fontsize=10)
+    if routes:
+        ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.1), ncol=3,
+                  frameon=False)
+    ax.grid(alpha=0.2)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return path
+
+
+def draw_arena(ax: Any, world: dict[str, Any]) -> None:
+    """The arena of a world config (as plain data): bounds, goal areas, obstacles, walls.
+
+    Grid cells are drawn as unit squares around their centres; the continuous arena is the
+    square [0, width] x [0, height] with its rectangles and segments as they are."""
+    from matplotlib.patches import Rectangle
+
+    width, height = world["width"], world["height"]
+    continuous = world.get("space", "grid") == "continuous"
+    pad = 0.0 if continuous else 0.5
+    for goal in world["goals"]:
+        (x0, x1), (y0, y1) = goal["x"], goal["y"]
+        ax.add_patch(Rectangle((x0 - pad, y0 - pad), x1 - x0 + 2 * pad, y1 - y0 + 2 * pad,
+                               color="gold", alpha=0.35))
+    for ob in world.get("obstacles", []):
+        (x0, x1), (y0, y1) = ob["x"], ob["y"]
+        ax.add_patch(Rectangle((x0, y0), max(x1 - x0, 0.15), max(y1 - y0, 0.15),
+                               color="dimgrey", alpha=0.9))
+    for (ax_, ay), (bx, by) in world.get("walls", []):
+        ax.plot([ax_, bx], [ay, by], color="dimgrey", lw=2.5)
+    if continuous:
+        ax.add_patch(Rectangle((0, 0), width, height, fill=False, color="black", lw=1.5))
+        ax.set_xlim(-0.5, width + 0.5)
+        ax.set_ylim(-0.5, height + 0.5)
+    else:
+        ax.set_xlim(0.5, width + 0.5)
+        ax.set_ylim(0.5, height + 0.5)
     ax.set_aspect("equal")
     ax.set_xlabel("x")
     ax.set_ylabel("y")
+
+
+def plot_arena(config: dict[str, Any], path: Path, title: str) -> Path:
+    """The arena alone, with each agent's start marked."""
+    plt = _pyplot()
+    world = config["world"]
+    fig, ax = plt.subplots(figsize=(5.2, 5.4), dpi=120)
+    draw_arena(ax, world)
+    for i, (x, y) in enumerate(world["starts"]):
+        colour = _COLOURS[i % len(_COLOURS)]
+        ax.plot(x, y, "o", color=colour, ms=5, label=f"agent {i} start ({x:g}, {y:g})")
+    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.1), ncol=2, frameon=False)
     ax.set_title(title, fontsize=10)
-    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.1), ncol=3, frameon=False)
     ax.grid(alpha=0.2)
     fig.tight_layout()
     fig.savefig(path)

@@ -1,4 +1,4 @@
-"""The paper's experiments as named presets (Section 3.1, Table I)."""
+"""The paper's experiments as named presets (Section 3.1 with Table I, Section 3.2 with Table II)."""
 
 from __future__ import annotations
 
@@ -30,6 +30,34 @@ _SWARM = RewardConfig(swarm=True, swarm_rule="transition", r_swarm=0.02, r_a_swa
 staying. 0.02 keeps every swarm bonus below what the goal is worth at the start (0.02 <
 (1 - gamma) * 100 * 0.9^57 = 0.025). See the README, "Swarm rewards: what the paper prints and
 what works"."""
+
+# --- Section 3.2: the continuous square and the maze ---------------------------------------
+
+TABLE_II = LearnerConfig(actions="combined", sigma=0.5)
+"""Table II's learner (its values are Table I's) with combined moves (Eq. 7-9). sigma is 0.5
+arena units, not the printed 0.1: at 0.1 continuous positions grow ~200 membership functions per
+dimension; 0.5 gives about the paper's 105 in all (see the README, "Departures")."""
+_STARTS_II = ((1.0, 1.0), (2.0, 1.0))
+_GOAL_II = (Rect(x=(35.0, 36.0), y=(35.0, 36.0)),)
+_OPEN = WorldConfig(space="continuous", starts=_STARTS_II, goals=_GOAL_II, max_steps=2000)
+MAZE_OBSTACLES = (
+    Rect(x=(8.0, 9.0), y=(0.0, 28.0)),
+    Rect(x=(17.0, 18.0), y=(8.0, 36.0)),
+    Rect(x=(26.0, 27.0), y=(0.0, 28.0)),
+)
+"""The maze (the paper's Fig. 12 is not in its text): three walls one unit thick, alternately
+from the bottom and the top, leave 8-unit gaps at the top, bottom and top; the route from
+(1, 1) to the goal must snake through all three (see the README's drawing)."""
+_MAZE = WorldConfig(
+    space="continuous", starts=_STARTS_II, goals=_GOAL_II, max_steps=2000,
+    obstacles=MAZE_OBSTACLES,
+)
+_II_INDIVIDUAL = RewardConfig(swarm=False, crash=-10.0, corner=-20.0)
+_II_SWARM = RewardConfig(
+    swarm=True, swarm_rule="transition", crash=-10.0, corner=-20.0, r_swarm=1.0,
+    a_swarm_distance=True,
+)
+"""Table II's rewards, the swarm term given by the transition rule that Section 3.1 needed."""
 
 
 def _build() -> dict[str, ScenarioConfig]:
@@ -93,6 +121,40 @@ def _build() -> dict[str, ScenarioConfig]:
             experiment=ExperimentConfig(
                 episodes=100, learning=False, route_episodes=(1,), pretrain="paper-b-swarm"
             ),
+        ),
+        ScenarioConfig(
+            name="paper-I-individual",
+            description="Simulation I (i): continuous square, agents from (1,1), (2,1) to 35-36.",
+            learner=TABLE_II,
+            world=_OPEN,
+            rewards=_II_INDIVIDUAL,
+        ),
+        ScenarioConfig(
+            name="paper-I-swarm",
+            description=(
+                "Simulation I (ii): continuous square with Table II's swarm rewards"
+                " (+1 into band, -D out of it; swarm_rule: transition)."
+            ),
+            learner=TABLE_II,
+            world=_OPEN,
+            rewards=_II_SWARM,
+        ),
+        ScenarioConfig(
+            name="paper-II-individual",
+            description="Simulation II (i): the maze, agents from (1,1), (2,1) to 35-36.",
+            learner=TABLE_II,
+            world=_MAZE,
+            rewards=_II_INDIVIDUAL,
+        ),
+        ScenarioConfig(
+            name="paper-II-swarm",
+            description=(
+                "Simulation II (ii): the maze with Table II's swarm rewards"
+                " (+1 into band, -D out of it; swarm_rule: transition)."
+            ),
+            learner=TABLE_II,
+            world=_MAZE,
+            rewards=_II_SWARM,
         ),
     ]
     return {s.name: s for s in presets}

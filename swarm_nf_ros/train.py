@@ -28,7 +28,7 @@ from swarm_nf_ros.core.actor_critic import FuzzyActorCritic
 from swarm_nf_ros.errors import ConfigError
 from swarm_nf_ros.scenarios import get_scenario
 from swarm_nf_ros.seeding import agent_rng, run_seed
-from swarm_nf_ros.world.grid import GridWorld, Position
+from swarm_nf_ros.world import Action, Position, SwarmWorld, make_world
 
 __all__ = [
     "EpisodeResult",
@@ -59,7 +59,7 @@ class EpisodeResult:
     rewards: list[float]
     """Per agent, the sum of its rewards."""
     route: list[list[Position]] | None = None
-    """Per agent, its cells from the start to its last step (when recorded)."""
+    """Per agent, its positions from the start to its last step (when recorded)."""
 
     @property
     def in_band_fraction(self) -> float | None:
@@ -68,9 +68,9 @@ class EpisodeResult:
 
 def make_run(
     scenario: ScenarioConfig, seed: int
-) -> tuple[GridWorld, list[FuzzyActorCritic]]:
+) -> tuple[SwarmWorld, list[FuzzyActorCritic]]:
     """The world and fresh learners of one run, each on its own stream of ``seed``."""
-    env = GridWorld(scenario.world, scenario.rewards, scenario.learner.gamma)
+    env = make_world(scenario.world, scenario.rewards, scenario.learner.gamma)
     env.reset(seed=np.random.SeedSequence(seed, spawn_key=(0,)))
     learners = [
         FuzzyActorCritic(scenario.learner, 2, agent_rng(seed, i))
@@ -80,7 +80,7 @@ def make_run(
 
 
 def run_episode(
-    env: GridWorld,
+    env: SwarmWorld,
     learners: Sequence[FuzzyActorCritic],
     *,
     greedy: bool = False,
@@ -98,7 +98,7 @@ def run_episode(
     together = in_band = 0
     while env.agents:
         travelling = env.agents
-        actions: dict[str, int | None] = {a: learners[index[a]].act(greedy) for a in travelling}
+        actions: dict[str, Action] = {a: learners[index[a]].act(greedy) for a in travelling}
         obs, rew, term, _trunc, _info = env.step(actions)
         if len(travelling) > 1:
             together += 1
@@ -228,7 +228,7 @@ def summarize(scenario: ScenarioConfig, runs: Sequence[dict[str, Any]]) -> dict[
     curves = np.array([r["episode_steps"] for r in runs], dtype=float)
     mean = curves.mean(axis=0)
     below = np.flatnonzero(mean < 100)
-    shortest = GridWorld(
+    shortest = make_world(
         scenario.world, scenario.rewards, scenario.learner.gamma
     ).shortest_steps()
     last_arrivals = [_last_arrival(r["greedy_steps"]) for r in runs]

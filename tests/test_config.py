@@ -148,3 +148,41 @@ def test_the_example_file_loads():
 
     s = load_yaml(Path(__file__).parent.parent / "config" / "example.yaml")
     assert s.name == "example-wide-band" and s.rewards.max_dis == 4.0
+
+
+def test_the_example_maze_loads_with_its_walls():
+    from pathlib import Path
+
+    s = load_yaml(Path(__file__).parent.parent / "config" / "example_maze.yaml")
+    assert s.world.space == "continuous" and s.learner.actions == "combined"
+    assert len(s.world.obstacles) == 2 and s.world.walls == (((26.0, 6.0), (32.0, 12.0)),)
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("world: {obstacles: [{x: [1, 2], y: [1, 2]}]}\n", "world.obstacles: need space: continuous"),
+        ("scenario: paper-II-swarm\nworld: {walls: [[1, 2, 3, 4]]}\n",
+         r"world.walls\[0\]: must be a list of 2 values"),
+        ("scenario: paper-II-swarm\nworld: {obstacles: [{x: [0, 3], y: [0, 3]}]}\n",
+         r"world.starts\[0\]: lies in obstacles\[0\]"),
+        ("scenario: paper-II-swarm\nworld: {walls: [[[0, 1], [5, 1]]]}\n",
+         r"world.starts\[0\]: lies on walls\[0\]"),
+        ("scenario: paper-II-swarm\nworld: {starts: [[1, 1], [1.2, 1]]}\n",
+         r"world.starts\[1\]: is closer than 2 \* agent_radius"),
+        ("scenario: paper-II-swarm\nworld: {starts: [[-1, 1], [2, 1]]}\n",
+         r"world.starts\[0\]: must lie inside the arena \[0, 36\]"),
+        ("scenario: paper-II-swarm\nworld: {space: hex}\n", "world.space: must be one of"),
+        ("scenario: paper-II-swarm\nworld: {obstacles: [{x: [3, 2], y: [0, 1]}]}\n",
+         r"x: must be \[min, max\]"),
+        ("scenario: paper-II-swarm\nworld: {step_length: 0}\n", "world.step_length: must be > 0"),
+        ("scenario: paper-II-swarm\nworld: {space: grid, obstacles: []}\n",
+         "learner.actions: combined moves need world.space: continuous"),
+        ("scenario: paper-II-swarm\nlearner: {actor_bound: -1}\n", "learner.actor_bound"),
+    ],
+)
+def test_bad_arena_yaml(tmp_path, text, message):
+    path = tmp_path / "arena.yaml"
+    path.write_text(text)
+    with pytest.raises(ConfigError, match=message):
+        load_yaml(path)

@@ -10,6 +10,15 @@ One :class:`FuzzyActorCritic` is one agent's whole internal model. Its life in a
 
 The headless runner and the ROS agent node both drive it exactly so, which is what makes their
 runs identical for the same seed.
+
+With ``actions: combined`` (Section 3.2) ``act()`` returns a direction instead of an index: the
+primary direction a_1 is drawn by Eq. 6 over the four basis directions, a_2 is the better of the
+two orthogonal to it, and the move is k_1 a_1 + k_2 a_2 (Eq. 8) with k_i = max(A_i, 0) from
+Eq. 5, scaled to unit length; its value is ||k||_2 (Eq. 9, z = 2) and the probability of the
+dominant pair P(a_1) + P(a_2) (Eq. 7). Eq. 12 then updates the actor weights of both a_1 and a_2,
+each scaled by the part of the unit move that went along it, k_i / ||k||_2 (the move's
+component along a_i): the TD error judges the move actually made, and each direction is credited
+as much as it shaped that move. For an axis-aligned move (k_2 = 0) this is Eq. 12 exactly.
 """
 
 from __future__ import annotations
@@ -33,7 +42,11 @@ __all__ = ["FORMAT", "VERSION", "FuzzyActorCritic"]
 
 FORMAT = "swarm_nf_ros.learner"
 VERSION = 1
-_STRUCTURAL = ("sigma", "threshold", "n_actions")
+_STRUCTURAL = ("sigma", "threshold", "n_actions", "actions")
+_BASIS: tuple[tuple[float, float], ...] = ((0.0, 1.0), (0.0, -1.0), (-1.0, 0.0), (1.0, 0.0))
+"""The four basis directions a_j of the combined moves: up, down, left, right."""
+_ORTHOGONAL = ((2, 3), (2, 3), (0, 1), (0, 1))
+"""For each basis direction, the two orthogonal to it."""
 
 
 class FuzzyActorCritic:
@@ -46,7 +59,10 @@ class FuzzyActorCritic:
         rng: np.random.Generator | None = None,
     ) -> None:
         self.config = config
-        self.net = FuzzyNet(n_inputs, config.sigma, config.threshold)
+        # Combined moves live in continuous space, where an input never repeats: no memo.
+        self.net = FuzzyNet(
+            n_inputs, config.sigma, config.threshold, memo=config.actions == "discrete"
+        )
         self.rng = rng if rng is not None else np.random.default_rng()
         self.learning = True
         """False freezes v and w; the net still grows so that new inputs can be classified."""
@@ -59,10 +75,16 @@ class FuzzyActorCritic:
         self._x: tuple[float, ...] | None = None
         self._act: Activation | None = None
         self._action: int | None = None
+        self._credit: tuple[tuple[int, float], ...] = ()
+        """Per actor column updated by Eq. 12 for the latest action, its share of the move."""
         self.last_td = 0.0
         """The TD error of the latest update (Eq. 10)."""
         self.last_value = 0.0
         """V(x(t)) used by the latest update (Eq. 4)."""
+        self.last_action_value = 0.0
+        """The value of the latest action: A_j, or A_new of Eq. 9 for a combined move."""
+        self.last_action_probability = 0.0
+        """Its probability: Eq. 6, or Eq. 7 for a combined move."""
 
     # --- network structure -----------------------------------------------------------------
 
@@ -117,18 +139,21 @@ class FuzzyActorCritic:
         self._act = self._observe(self._x)[0]
         self._action = None
 
-    def act(self, greedy: bool = False) -> int:
-        """Step 4-5: choose an action in the current state, by Eq. 6 or by argmax."""
+    def act(self, greedy: bool = False) -> int | tuple[float, float]:
+        """Step 4-5: choose an action in the current state, by Eq. 6 or by argmax.
+
+        Returns the action index, or with ``actions: combined`` the unit direction of Eq. 8.
+        """
         if self._act is None:
             raise RuntimeError("act() before reset(): the learner has no current state")
         values = self.action_values(self._act)
+        top = max(values)
+        t = self.config.temperature
+        e = [math.exp((a - top) / t) for a in values]
         if greedy:
-            action = values.index(max(values))
+            action = values.index(top)
         else:
             # Eq. 6 by inverse CDF on one uniform draw, unnormalised to save a division.
-            top = max(values)
-            t = self.config.temperature
-            e = [math.exp((a - top) / t) for a in values]
             u = self.rng.random() * sum(e)
             action = 0
             acc = e[0]
@@ -137,7 +162,34 @@ class FuzzyActorCritic:
                 action += 1
                 acc += e[action]
         self._action = action
-        return action
+        if self.config.actions == "discrete":
+            self._credit = ((action, 1.0),)
+            self.last_action_value = values[action]
+            self.last_action_probability = e[action] / sum(e)
+            return action
+        return self._combine(action, values, e)
+
+    def _combine(
+        self, primary: int, values: Sequence[float], e: Sequence[float]
+    ) -> tuple[float, float]:
+        """Eq. 7-9: the move made of ``primary`` and the better direction orthogonal to it."""
+        o1, o2 = _ORTHOGONAL[primary]
+        if values[o1] == values[o2]:
+            partner = o1 if self.rng.random() < 0.5 else o2
+        else:
+            partner = o1 if values[o1] > values[o2] else o2
+        k1 = max(values[primary], 0.0)
+        k2 = max(values[partner], 0.0)
+        norm = math.hypot(k1, k2)  # Eq. 9, z = 2
+        self.last_action_probability = (e[primary] + e[partner]) / sum(e)  # Eq. 7
+        self.last_action_value = norm
+        if norm == 0.0:  # no direction has a positive value: move along the one drawn
+            self._credit = ((primary, 1.0),)
+            return _BASIS[primary]
+        c1, c2 = k1 / norm, k2 / norm
+        self._credit = ((primary, c1), (partner, c2))
+        b1, b2 = _BASIS[primary], _BASIS[partner]
+        return (c1 * b1[0] + c2 * b2[0], c1 * b1[1] + c2 * b2[1])  # Eq. 8, unit length
 
     def update(self, reward: float, x_next: Sequence[float], terminal: bool) -> float:
         """Step 6-7: TD error of the last action (Eq. 10) and the weight updates (Eq. 11, 12).
@@ -157,14 +209,23 @@ class FuzzyActorCritic:
         cfg = self.config
         td = reward + cfg.gamma * v_next - v_now  # Eq. 10
         if self.learning:
-            a = self._action
             v, w = self.v, self.w
             dv = cfg.beta_v * td
-            dw = cfg.beta_w * td
             for k, p in zip(act_now.rules, act_now.phi):
                 v[k] += dv * p  # Eq. 11
-                w[k][a] += dw * p  # Eq. 12: only the action taken
-                self._w_sums[a] += dw * p
+            bound = cfg.actor_bound
+            for a, share in self._credit:
+                dw = cfg.beta_w * td * share
+                if bound is None:
+                    for k, p in zip(act_now.rules, act_now.phi):
+                        w[k][a] += dw * p  # Eq. 12: only the action(s) taken
+                        self._w_sums[a] += dw * p
+                else:
+                    for k, p in zip(act_now.rules, act_now.phi):
+                        old = w[k][a]
+                        new = min(bound, max(-bound, old + dw * p))  # Eq. 12, bounded
+                        w[k][a] = new
+                        self._w_sums[a] += new - old
         self.last_td = td
         self.last_value = v_now
         self._x = nxt

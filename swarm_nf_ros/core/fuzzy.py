@@ -48,7 +48,9 @@ class Activation(NamedTuple):
 class FuzzyNet:
     """Per-dimension Gaussian membership functions and the rules they span (Eq. 1-3)."""
 
-    def __init__(self, n_inputs: int, sigma: float, threshold: float) -> None:
+    def __init__(self, n_inputs: int, sigma: float, threshold: float, memo: bool = True) -> None:
+        """``memo``: keep activations of inputs seen since the net last grew (worth it on the
+        grid, where inputs repeat; continuous inputs never do)."""
         if n_inputs < 1:
             raise ValueError(f"n_inputs must be >= 1, got {n_inputs}")
         self.n_inputs = n_inputs
@@ -65,6 +67,7 @@ class FuzzyNet:
         self._rule_of: dict[tuple[int, ...], int] = {}
         self._memo: dict[tuple[float, ...], Activation] = {}
         """Activations of inputs seen since the net last grew; growth clears it."""
+        self._memo_limit = _MEMO_LIMIT if memo else 0
 
     @property
     def mf_counts(self) -> list[int]:
@@ -162,9 +165,10 @@ class FuzzyNet:
                 rules.append(rule_of[tuple(mf for mf, _ in combo)])
                 phi.append(math.prod(b for _, b in combo))  # Eq. 2
         act = Activation(tuple(rules), tuple(phi), sum(phi))
-        if len(self._memo) >= _MEMO_LIMIT:
-            self._memo.clear()
-        self._memo[key] = act
+        if self._memo_limit:
+            if len(self._memo) >= self._memo_limit:
+                self._memo.clear()
+            self._memo[key] = act
         return act, created
 
     def dense_activation(self, x: Sequence[float]) -> npt.NDArray[np.float64]:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 from collections.abc import Mapping, Sequence
 
 from builtin_interfaces.msg import Time
@@ -10,7 +12,7 @@ from geometry_msgs.msg import Pose, PoseArray, TwistStamped, Vector3Stamped
 from rosgraph_msgs.msg import Clock
 
 from swarm_nf_ros.ros.topics import Status
-from swarm_nf_ros.world.grid import MOVES
+from swarm_nf_ros.world import MOVES, Action
 
 __all__ = [
     "FRAME_ID",
@@ -82,27 +84,34 @@ def reward_from_msg(msg: Vector3Stamped) -> tuple[int, float, Status, int]:
     return stamp_ns(msg.header.stamp), v.x, Status(int(v.y)), int(v.z)
 
 
-def action_msg(ns: int, action: int | None) -> TwistStamped:
-    """A move as a unit displacement per step in ``twist.linear`` (x, y); ``None`` stays."""
+def action_msg(ns: int, action: Action) -> TwistStamped:
+    """A move as a direction per step in ``twist.linear`` (x, y): a grid move's unit cell
+    offset, or a continuous move's direction as the learner chose it; ``None`` stays."""
     msg = TwistStamped()
     msg.header.stamp = stamp(ns)
     msg.header.frame_id = FRAME_ID
     if action is not None:
-        dx, dy = MOVES[action]
+        dx, dy = action if isinstance(action, tuple) else MOVES[action]
         msg.twist.linear.x = float(dx)
         msg.twist.linear.y = float(dy)
     return msg
 
 
-def action_from_msg(msg: TwistStamped) -> tuple[int, int | None]:
-    """(stamp ns, action index or None for stay). Raises ValueError for an unknown move."""
+def action_from_msg(msg: TwistStamped, continuous: bool = False) -> tuple[int, Action]:
+    """(stamp ns, action): a grid move index, or with ``continuous`` the direction (dx, dy);
+    None for stay. Raises ValueError for a move the arena cannot make."""
     lin = msg.twist.linear
     move = (lin.x, lin.y)
+    ns = stamp_ns(msg.header.stamp)
     if move == (0.0, 0.0):
-        return stamp_ns(msg.header.stamp), None
+        return ns, None
+    if continuous:
+        if not (math.isfinite(lin.x) and math.isfinite(lin.y)):
+            raise ValueError(f"not a direction: linear ({lin.x}, {lin.y})")
+        return ns, move
     if move not in _MOVE_INDEX:
         raise ValueError(f"not a grid move: linear ({lin.x}, {lin.y})")
-    return stamp_ns(msg.header.stamp), _MOVE_INDEX[move]
+    return ns, _MOVE_INDEX[move]
 
 
 def _status(name: str, message: str, values: Mapping[str, object], hardware_id: str) -> DiagnosticStatus:

@@ -40,7 +40,7 @@ from swarm_nf_ros.ros.topics import (
     agent_namespace,
     reward_topic,
 )
-from swarm_nf_ros.world.grid import GridWorld
+from swarm_nf_ros.world import Action, make_world
 
 __all__ = ["EpisodeRecord", "WorldNode", "main"]
 
@@ -52,7 +52,7 @@ class EpisodeRecord(dict[str, Any]):
 
 
 class WorldNode(Node):
-    """Owns the arena (:class:`GridWorld`), hands out rewards, advances sim time."""
+    """Owns the arena (grid or continuous), hands out rewards, advances sim time."""
 
     def __init__(
         self,
@@ -70,7 +70,8 @@ class WorldNode(Node):
         self.settings: WorldSettings = read_world_settings(self)
         s = self.settings
         sc = s.scenario
-        self.env = GridWorld(sc.world, sc.rewards, sc.learner.gamma)
+        self.env = make_world(sc.world, sc.rewards, sc.learner.gamma)
+        self._continuous = sc.world.space == "continuous"
         self.env.reset(seed=np.random.SeedSequence(sc.experiment.seed, spawn_key=(0,)))
         self.names = list(self.env.possible_agents)
         self.n_agents = len(self.names)
@@ -97,13 +98,13 @@ class WorldNode(Node):
         self._t = 0
         """Global step counter: sim time is t * step_period and never goes back."""
         self._episode = 0
-        self._actions: dict[str, int | None] = {}
+        self._actions: dict[str, Action] = {}
         self._waiting: set[str] = set()
         self._sent_at = 0.0
         self._missed = [0] * self.n_agents
         self._timeouts = 0
         self._arrivals: list[int | None] = []
-        self._latest: dict[str, int | None] = {}
+        self._latest: dict[str, Action] = {}
         self.create_timer(_TICK_S, self._tick)
         if s.mode == "realtime":
             self.create_timer(1.0 / s.rate_hz, self._realtime_step)
@@ -186,7 +187,7 @@ class WorldNode(Node):
     def _on_action(self, index: int, msg: TwistStamped) -> None:
         name = self.names[index]
         try:
-            ns, action = convert.action_from_msg(msg)
+            ns, action = convert.action_from_msg(msg, self._continuous)
         except ValueError as exc:
             self.get_logger().warning(f"{name}: ignored action: {exc}", throttle_duration_sec=5.0)
             return

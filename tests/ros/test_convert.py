@@ -29,6 +29,18 @@ def test_action_round_trip(action):
     assert convert.action_from_msg(convert.action_msg(9, action)) == (9, action)
 
 
+@pytest.mark.parametrize("direction", [(0.6, 0.8), (-1e-300, 1.0), (0.1234567890123, -0.9)])
+def test_continuous_direction_round_trips_exactly(direction):
+    assert convert.action_from_msg(convert.action_msg(9, direction), True) == (9, direction)
+    assert convert.action_from_msg(convert.action_msg(9, None), True) == (9, None)
+
+
+def test_continuous_direction_must_be_finite():
+    msg = convert.action_msg(9, (float("nan"), 1.0))
+    with pytest.raises(ValueError, match="not a direction"):
+        convert.action_from_msg(msg, True)
+
+
 def test_action_that_is_not_a_grid_move():
     msg = TwistStamped()
     msg.twist.linear.x = 0.5

@@ -27,7 +27,7 @@ def _learner_arrays(path: Path) -> dict[str, np.ndarray]:
         return {k: data[k] for k in data.files if k != "meta"}
 
 
-@pytest.mark.parametrize("scenario", ["paper-a", "paper-b-swarm"])
+@pytest.mark.parametrize("scenario", ["paper-a", "paper-b-swarm", "paper-II-swarm"])
 def test_ros_runs_equal_the_headless_runner(scenario, domain_id, tmp_path, monkeypatch):
     episodes, seed = 30, 11
     common = ["--scenario", scenario, "--episodes", str(episodes), "--seed", str(seed),
