@@ -110,7 +110,7 @@ class LearnerConfig:
             "must be a finite number > 0",
             self.temperature,
         )
-        _require(self.n_actions == 4, "n_actions", "must be 4 in the grid world", self.n_actions)
+        _require(self.n_actions == 4, "n_actions", "must be 4 (up, down, left, right)", self.n_actions)
         _require(
             self.actor_normalization in get_args(ActorNormalization),
             "actor_normalization",
@@ -266,8 +266,8 @@ class RewardConfig:
     r_a_swarm: float = -1.0
     """Added otherwise."""
     a_swarm_distance: bool = False
-    """Table II: out of band the agent gets minus its distance D to its nearest neighbour
-    instead of ``r_a_swarm``."""
+    """Table II: out of band the agent gets ``r_a_swarm`` times its distance D to its nearest
+    neighbour (with r_a_swarm = -1, Table II's "-dis") instead of ``r_a_swarm``."""
     corner: float | None = None
     """r_c of Table II, for a crash into a corner (continuous arena: the move's x part alone and
     its y part alone would each crash). None: corners cost ``crash`` like any wall."""

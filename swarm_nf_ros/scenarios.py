@@ -33,10 +33,15 @@ what works"."""
 
 # --- Section 3.2: the continuous square and the maze ---------------------------------------
 
-TABLE_II = LearnerConfig(actions="combined", sigma=0.5)
-"""Table II's learner (its values are Table I's) with combined moves (Eq. 7-9). sigma is 0.5
-arena units, not the printed 0.1: at 0.1 continuous positions grow ~200 membership functions per
-dimension; 0.5 gives about the paper's 105 in all (see the README, "Departures")."""
+TABLE_II = LearnerConfig(actions="combined", sigma=0.5, gamma=0.99, v_init=10.0)
+"""Table II's learner (its values are Table I's) with combined moves (Eq. 7-9) and three
+departures, each measured (see the README, "Departures from the paper"): sigma 0.5 arena units,
+not 0.1 (at 0.1 continuous positions grow ~200 membership functions per dimension; 0.5 gives
+about the paper's 105 in all); gamma 0.99, not 0.9 (routes of 49-85 steps: at 0.9 the goal is
+worth 100 * 0.9^85 = 0.013 from the maze's start); v_init 10, not 1 (Table II multiplies the
+crash reward by 10 against Table I; the critic's optimism is scaled with it, or the crash
+penalties, spread by the wide functions, value free space below a loop's 0 and the agents lock
+into two-step loops)."""
 _STARTS_II = ((1.0, 1.0), (2.0, 1.0))
 _GOAL_II = (Rect(x=(35.0, 36.0), y=(35.0, 36.0)),)
 _OPEN = WorldConfig(space="continuous", starts=_STARTS_II, goals=_GOAL_II, max_steps=2000)
@@ -54,10 +59,12 @@ _MAZE = WorldConfig(
 )
 _II_INDIVIDUAL = RewardConfig(swarm=False, crash=-10.0, corner=-20.0)
 _II_SWARM = RewardConfig(
-    swarm=True, swarm_rule="transition", crash=-10.0, corner=-20.0, r_swarm=1.0,
-    a_swarm_distance=True,
+    swarm=True, swarm_rule="transition", crash=-10.0, corner=-20.0, r_swarm=0.02,
+    r_a_swarm=-0.02, a_swarm_distance=True,
 )
-"""Table II's rewards, the swarm term given by the transition rule that Section 3.1 needed."""
+"""Table II's rewards with the swarm term of the discrete presets: the transition rule at the
+same scale, +0.02 on the step into band and -0.02 * D (Table II's distance-proportional "-dis",
+scaled alike) on the step out of it."""
 
 
 def _build() -> dict[str, ScenarioConfig]:
@@ -132,8 +139,8 @@ def _build() -> dict[str, ScenarioConfig]:
         ScenarioConfig(
             name="paper-I-swarm",
             description=(
-                "Simulation I (ii): continuous square with Table II's swarm rewards"
-                " (+1 into band, -D out of it; swarm_rule: transition)."
+                "Simulation I (ii): continuous square, swarm rewards +0.02 into band,"
+                " -0.02 * D out of it (swarm_rule: transition)."
             ),
             learner=TABLE_II,
             world=_OPEN,
@@ -149,8 +156,8 @@ def _build() -> dict[str, ScenarioConfig]:
         ScenarioConfig(
             name="paper-II-swarm",
             description=(
-                "Simulation II (ii): the maze with Table II's swarm rewards"
-                " (+1 into band, -D out of it; swarm_rule: transition)."
+                "Simulation II (ii): the maze, swarm rewards +0.02 into band,"
+                " -0.02 * D out of it (swarm_rule: transition)."
             ),
             learner=TABLE_II,
             world=_MAZE,

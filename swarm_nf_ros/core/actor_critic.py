@@ -111,13 +111,15 @@ class FuzzyActorCritic:
 
     def action_values(self, act: Activation) -> list[float]:
         """Eq. 5: A_j(x) = sum_k w_kj phi_k / (sum_k phi_k  or, as printed, sum_k w_kj)."""
-        m = self.config.n_actions
         w = self.w
-        num = [0.0] * m
+        n0 = n1 = n2 = n3 = 0.0  # m = 4 (LearnerConfig checks it), unrolled: the hot loop
         for k, p in zip(act.rules, act.phi):
             row = w[k]
-            for j in range(m):
-                num[j] += row[j] * p
+            n0 += row[0] * p
+            n1 += row[1] * p
+            n2 += row[2] * p
+            n3 += row[3] * p
+        num = [n0, n1, n2, n3]
         if self.config.actor_normalization == "firing":
             return [n / act.phi_sum for n in num]
         # As printed: sum over every rule. Eq. 5 is undefined where that sum is 0.
@@ -209,23 +211,38 @@ class FuzzyActorCritic:
         cfg = self.config
         td = reward + cfg.gamma * v_next - v_now  # Eq. 10
         if self.learning:
-            v, w = self.v, self.w
+            v, w, sums = self.v, self.w, self._w_sums
             dv = cfg.beta_v * td
-            for k, p in zip(act_now.rules, act_now.phi):
-                v[k] += dv * p  # Eq. 11
+            steps = [(a, cfg.beta_w * td * share) for a, share in self._credit]
             bound = cfg.actor_bound
-            for a, share in self._credit:
-                dw = cfg.beta_w * td * share
-                if bound is None:
-                    for k, p in zip(act_now.rules, act_now.phi):
-                        w[k][a] += dw * p  # Eq. 12: only the action(s) taken
-                        self._w_sums[a] += dw * p
-                else:
-                    for k, p in zip(act_now.rules, act_now.phi):
-                        old = w[k][a]
-                        new = min(bound, max(-bound, old + dw * p))  # Eq. 12, bounded
-                        w[k][a] = new
-                        self._w_sums[a] += new - old
+            rules, phi = act_now.rules, act_now.phi
+            if bound is None and len(steps) == 1:
+                ((a, dw),) = steps
+                acc = sums[a]
+                for k, p in zip(rules, phi):
+                    v[k] += dv * p  # Eq. 11
+                    w[k][a] += dw * p  # Eq. 12: only the action taken
+                    acc += dw * p
+                sums[a] = acc
+            elif bound is None and len(steps) == 2:
+                (a1, dw1), (a2, dw2) = steps
+                acc1, acc2 = sums[a1], sums[a2]
+                for k, p in zip(rules, phi):
+                    v[k] += dv * p  # Eq. 11
+                    row = w[k]
+                    row[a1] += dw1 * p  # Eq. 12, both directions of a combined move
+                    row[a2] += dw2 * p
+                    acc1 += dw1 * p
+                    acc2 += dw2 * p
+                sums[a1], sums[a2] = acc1, acc2
+            else:
+                for k, p in zip(rules, phi):
+                    v[k] += dv * p  # Eq. 11
+                    row = w[k]
+                    for a, dw in steps:  # Eq. 12, bounded: w_kj stays in [-b, b]
+                        old = row[a]
+                        row[a] = min(bound, max(-bound, old + dw * p)) if bound else old + dw * p
+                        sums[a] += row[a] - old
         self.last_td = td
         self.last_value = v_now
         self._x = nxt

@@ -65,6 +65,8 @@ class FuzzyNet:
         self.rule_mfs: list[tuple[int, ...]] = []
         """Rule k's membership function index in each dimension; k is the creation order."""
         self._rule_of: dict[tuple[int, ...], int] = {}
+        self._grid: list[list[int]] = []
+        """With two inputs, rule k of functions (i, j) as ``_grid[i][j]`` (faster than the dict)."""
         self._memo: dict[tuple[float, ...], Activation] = {}
         """Activations of inputs seen since the net last grew; growth clears it."""
         self._memo_limit = _MEMO_LIMIT if memo else 0
@@ -132,7 +134,14 @@ class FuzzyNet:
         for combo in itertools.product(*others):
             self._rule_of[combo] = len(self.rule_mfs)
             self.rule_mfs.append(combo)
+        if self.n_inputs == 2:
+            self._rebuild_grid()
         return len(self.rule_mfs) - before
+
+    def _rebuild_grid(self) -> None:
+        rows, cols = len(self.centres[0]), len(self.centres[1])
+        rule_of = self._rule_of
+        self._grid = [[rule_of[(i, j)] for j in range(cols)] for i in range(rows)]
 
     def _evaluate(self, x: Sequence[float], grow: bool) -> tuple[Activation, int]:
         key = x if type(x) is tuple else tuple(map(float, x))
@@ -152,15 +161,18 @@ class FuzzyNet:
             if not members:
                 return Activation((), (), 0.0), created
             per_dim.append(members)
-        rule_of = self._rule_of
         rules: list[int] = []
         phi: list[float] = []
         if self.n_inputs == 2:
+            grid = self._grid
+            ids = [j for j, _ in per_dim[1]]
+            memberships = [b for _, b in per_dim[1]]
             for i, bi in per_dim[0]:
-                for j, bj in per_dim[1]:
-                    rules.append(rule_of[(i, j)])
-                    phi.append(bi * bj)  # Eq. 2
+                row = grid[i]
+                rules.extend([row[j] for j in ids])
+                phi.extend([bi * bj for bj in memberships])  # Eq. 2
         else:
+            rule_of = self._rule_of
             for combo in itertools.product(*per_dim):
                 rules.append(rule_of[tuple(mf for mf, _ in combo)])
                 phi.append(math.prod(b for _, b in combo))  # Eq. 2
@@ -198,3 +210,9 @@ class FuzzyNet:
         expected = math.prod(len(cs) for cs in self.centres) if self.rule_mfs else 0
         if len(self._rule_of) != len(self.rule_mfs) or len(self.rule_mfs) != expected:
             raise ValueError("rule table is not the Cartesian product of the membership functions")
+        if self.n_inputs == 2:
+            try:
+                self._rebuild_grid()
+            except KeyError:
+                raise ValueError("rule table is not the Cartesian product of the membership"
+                                 " functions") from None

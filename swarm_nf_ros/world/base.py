@@ -9,7 +9,8 @@ A subclass says how agents move (:meth:`SwarmWorld._move`); everything after the
   is "in band" if D, the distance to its nearest other such agent, satisfies
   min_dis <= D <= max_dis (Eq. 14). With two agents D is Eq. 13's pairwise distance; with more,
   "nearest neighbour" keeps both cohesion and separation local. Out of band the term is
-  r_a-swarm, or -D with ``rewards.a_swarm_distance`` (Table II). ``rewards.swarm_rule`` says
+  r_a-swarm, or r_a-swarm * D with ``rewards.a_swarm_distance`` (Table II's "-dis" is
+  r_a-swarm = -1). ``rewards.swarm_rule`` says
   when the agent gets it:
 
   - ``printed`` (Eq. 15 as printed): +r_swarm in band, the out-of-band term otherwise, on every
@@ -230,7 +231,8 @@ class SwarmWorld:
         inside, d = band
         if inside:
             return self.rewards.r_swarm
-        return -d if self.rewards.a_swarm_distance else self.rewards.r_a_swarm
+        r_a = self.rewards.r_a_swarm
+        return r_a * d if self.rewards.a_swarm_distance else r_a
 
     def _potential(self, band: _Band) -> float:
         """Phi of ``swarm_rule: shaping``: 0 when alone or arrived (``band`` None)."""
