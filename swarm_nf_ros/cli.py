@@ -189,17 +189,65 @@ def cmd_compare(args: argparse.Namespace) -> int:
     if labels and len(labels) != len(paths):
         raise SwarmNfError(f"--label: give one per results file ({len(paths)}), got {len(labels)}")
     curves: dict[str, Sequence[Sequence[int]]] = {}
+    shortest: list[int] = []
     for i, path in enumerate(paths):
         data = _read_results(path)
         label = labels[i] if labels else str(data.get("scenario") or path.parent.name)
         while label in curves:
             label += "'"
         curves[label] = [r["episode_steps"] for r in data["runs"]]
+        shortest += list(data.get("summary", {}).get("shortest_steps") or [])
     out = Path(args.out)
     if out.parent and not out.parent.is_dir():
         raise SwarmNfError(f"{out.parent}: output folder does not exist")
     plot_learning_curve(curves, out, args.title)
     print(f"wrote {out}")
+    threshold = args.threshold or (2 * max(shortest) if shortest else 100)
+    _print_convergence(curves, threshold, args.window)
+    return 0
+
+
+def _print_convergence(
+    curves: dict[str, Sequence[Sequence[int]]], threshold: float, window: int
+) -> None:
+    """Per file and run: mean steps per trial, and the first trial whose ``window``-trial mean
+    is at or below ``threshold``; with two files, permutation p-values of the differences."""
+    from swarm_nf_ros.stats import permutation_p, trials_to_reach
+
+    print(f"convergence: first trial whose {window}-trial mean steps <= {threshold:g} "
+          f"(never: shown as -, counted as the trial count + 1 in the test)")
+    means: dict[str, list[float]] = {}
+    reach: dict[str, list[float]] = {}
+    for label, runs in curves.items():
+        means[label] = [sum(r) / len(r) for r in runs]
+        hits = [trials_to_reach(r, threshold, window) for r in runs]
+        reach[label] = [float(h if h is not None else len(r) + 1) for h, r in zip(hits, runs)]
+        shown = " ".join("-" if h is None else str(h) for h in hits)
+        ordered = sorted(reach[label])
+        median = (ordered[(len(ordered) - 1) // 2] + ordered[len(ordered) // 2]) / 2
+        print(f"  {label}: trials to converge per run [{shown}], median {median:g}; mean steps "
+              f"per trial per run [{' '.join(f'{m:.0f}' for m in means[label])}]")
+    if len(curves) == 2:
+        a, b = list(curves)
+        print(f"  {a} vs {b}: permutation p (two-sided, difference of means over runs): "
+              f"trials to converge {permutation_p(reach[a], reach[b]):.3g}, "
+              f"mean steps per trial {permutation_p(means[a], means[b]):.3g}")
+
+
+def cmd_arena(args: argparse.Namespace) -> int:
+    from swarm_nf_ros.config import to_mapping
+    from swarm_nf_ros.plots import plot_arena
+    from swarm_nf_ros.world import make_world
+
+    scenario = load_scenario(args.scenario, args.config, args.set)
+    out = Path(args.out)
+    _writable_dir(out.parent)
+    w = scenario.world
+    shortest = make_world(w, scenario.rewards, scenario.learner.gamma).shortest_steps()
+    plot_arena(to_mapping(scenario), out, f"{scenario.name}: {w.width} x {w.height} {w.space}")
+    print(f"{scenario.name}: {w.space} {w.width} x {w.height}, {len(w.obstacles)} obstacle(s), "
+          f"{len(w.walls)} wall segment(s), starts {list(w.starts)}, shortest routes "
+          f"{shortest} steps; wrote {out}")
     return 0
 
 
@@ -273,7 +321,20 @@ def build_parser() -> argparse.ArgumentParser:
                    help="legend label, one per file in order (default: the scenario names)")
     p.add_argument("--title", default="Individual vs swarm learning (steps per trial)",
                    help="figure title")
+    p.add_argument("--threshold", type=float, metavar="STEPS",
+                   help="convergence level in steps (default: twice the longest shortest route)")
+    p.add_argument("--window", type=int, default=50, metavar="N",
+                   help="trials in the moving mean of the convergence test (default 50)")
     p.set_defaults(func=cmd_compare)
+
+    p = sub.add_parser("arena", help="draw a scenario's arena (walls, goals, starts) as a PNG")
+    src = p.add_mutually_exclusive_group()
+    src.add_argument("--scenario", metavar="NAME", help="a preset (see `swarm-nf scenarios`)")
+    src.add_argument("--config", metavar="FILE.yaml", help="a scenario file")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override one field (repeatable)")
+    p.add_argument("--out", required=True, metavar="FILE.png", help="the picture to write")
+    p.set_defaults(func=cmd_arena)
 
     p = sub.add_parser("scenarios", help="list the presets")
     p.set_defaults(func=cmd_scenarios)

@@ -96,6 +96,12 @@ def test_compare_draws_two_results_in_one_png(tmp_path, capsys, monkeypatch):
         "paper-b-individual": [[900, 120, 60], [800, 90, 61]], "paper-b-swarm": [[700, 80, 59]],
     }
     assert seen["title"] == "Fig. 7" and "wrote" in capsys.readouterr().out
+    assert main(["compare", a, b, "--out", str(out), "--window", "2", "--threshold", "85"]) == 0
+    printed = capsys.readouterr().out
+    # 2-trial means: a [510, 90] and [445, 75.5]; b [390, 69.5].
+    assert "paper-b-individual: trials to converge per run [- 2], median 3" in printed
+    assert "paper-b-swarm: trials to converge per run [2], median 2" in printed
+    assert "permutation p" in printed
 
 
 def test_compare_labels_and_bad_input(tmp_path, capsys):
@@ -110,3 +116,18 @@ def test_compare_labels_and_bad_input(tmp_path, capsys):
     assert "cannot read" in capsys.readouterr().err
     assert main(["compare", a, "--out", str(tmp_path / "no" / "f.png")]) == 2
     assert "does not exist" in capsys.readouterr().err
+
+
+def test_arena_draws_the_maze_and_names_its_shortest_routes(tmp_path, capsys):
+    out = tmp_path / "maze.png"
+    assert main(["arena", "--scenario", "paper-II-swarm", "--out", str(out)]) == 0
+    assert out.stat().st_size > 10_000
+    assert "3 obstacle(s)" in capsys.readouterr().out
+
+
+def test_arena_with_a_bad_file_is_one_line_and_exit_2(tmp_path, capsys):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("scenario: paper-II-swarm\nworld: {obstacles: [{x: [0, 3], y: [0, 3]}]}\n")
+    assert main(["arena", "--config", str(bad), "--out", str(tmp_path / "a.png")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "starts[0]: lies in obstacles[0]" in err[0]
