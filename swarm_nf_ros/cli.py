@@ -190,6 +190,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
         raise SwarmNfError(f"--label: give one per results file ({len(paths)}), got {len(labels)}")
     curves: dict[str, Sequence[Sequence[int]]] = {}
     shortest: list[int] = []
+    panels: list[tuple[Any, Any, str]] = []
     for i, path in enumerate(paths):
         data = _read_results(path)
         label = labels[i] if labels else str(data.get("scenario") or path.parent.name)
@@ -197,11 +198,22 @@ def cmd_compare(args: argparse.Namespace) -> int:
             label += "'"
         curves[label] = [r["episode_steps"] for r in data["runs"]]
         shortest += list(data.get("summary", {}).get("shortest_steps") or [])
+        first = data["runs"][0]
+        if first.get("greedy_route") and "config" in data:
+            panels.append((first["greedy_route"], data["config"],
+                           f"{label}: run 0 (seed {first.get('seed')}), greedy after training"))
     out = Path(args.out)
     if out.parent and not out.parent.is_dir():
         raise SwarmNfError(f"{out.parent}: output folder does not exist")
     plot_learning_curve(curves, out, args.title)
     print(f"wrote {out}")
+    if args.routes:
+        from swarm_nf_ros.plots import plot_routes_panels
+
+        if len(panels) != len(paths):
+            raise SwarmNfError("--routes: a results file holds no greedy route")
+        plot_routes_panels(panels, Path(args.routes), "Routes after training")
+        print(f"wrote {args.routes}")
     threshold = args.threshold or (2 * max(shortest) if shortest else 100)
     _print_convergence(curves, threshold, args.window)
     return 0
@@ -321,6 +333,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="legend label, one per file in order (default: the scenario names)")
     p.add_argument("--title", default="Individual vs swarm learning (steps per trial)",
                    help="figure title")
+    p.add_argument("--routes", metavar="FILE.png",
+                   help="also draw each file's greedy routes (run 0) side by side (Fig. 13, 14)")
     p.add_argument("--threshold", type=float, metavar="STEPS",
                    help="convergence level in steps (default: twice the longest shortest route)")
     p.add_argument("--window", type=int, default=50, metavar="N",

@@ -56,17 +56,7 @@ def plot_learning_curve(
     return path
 
 
-def plot_routes(
-    routes: Sequence[Sequence[Sequence[float]]],
-    config: dict[str, Any],
-    path: Path,
-    title: str,
-) -> Path:
-    """Each agent's route on the arena, its start and end, the goal areas and, with two or
-    more agents, the swarm centre "+" at every step on which they all travelled."""
-    plt = _pyplot()
-    world = config["world"]
-    fig, ax = plt.subplots(figsize=(5.2, 5.8), dpi=120)
+def _draw_routes(ax: Any, routes: Sequence[Sequence[Sequence[float]]], world: dict[str, Any]) -> None:
     draw_arena(ax, world)
     for i, route in enumerate(routes):
         pts = np.asarray(route, dtype=float)
@@ -80,11 +70,44 @@ def plot_routes(
         centre = np.mean([np.asarray(r[:together], dtype=float) for r in routes], axis=0)
         ax.plot(centre[:, 0], centre[:, 1], "+", color="black", ms=4, alpha=0.6,
                 label="swarm centre")
-    ax.set_title(title, fontsize=10)
     if routes:
         ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.1), ncol=3,
                   frameon=False)
     ax.grid(alpha=0.2)
+
+
+def plot_routes(
+    routes: Sequence[Sequence[Sequence[float]]],
+    config: dict[str, Any],
+    path: Path,
+    title: str,
+) -> Path:
+    """Each agent's route on the arena, its start and end, the goal areas and, with two or
+    more agents, the swarm centre "+" at every step on which they all travelled."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(5.2, 5.8), dpi=120)
+    _draw_routes(ax, routes, config["world"])
+    ax.set_title(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return path
+
+
+def plot_routes_panels(
+    panels: Sequence[tuple[Sequence[Sequence[Sequence[float]]], dict[str, Any], str]],
+    path: Path,
+    title: str,
+) -> Path:
+    """Several route pictures side by side (the paper's Fig. 13 and 14: (a) individual, (b)
+    swarm learning); each panel is (routes, config, its title)."""
+    plt = _pyplot()
+    fig, axes = plt.subplots(1, len(panels), figsize=(5.0 * len(panels), 5.8), dpi=120,
+                             squeeze=False)
+    for ax, (routes, config, sub) in zip(axes[0], panels):
+        _draw_routes(ax, routes, config["world"])
+        ax.set_title(sub, fontsize=10)
+    fig.suptitle(title, fontsize=11)
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)

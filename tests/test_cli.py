@@ -131,3 +131,23 @@ def test_arena_with_a_bad_file_is_one_line_and_exit_2(tmp_path, capsys):
     assert main(["arena", "--config", str(bad), "--out", str(tmp_path / "a.png")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "starts[0]: lies in obstacles[0]" in err[0]
+
+
+def test_continuous_training_end_to_end_with_routes_side_by_side(tmp_path, capsys):
+    outs = []
+    for name in ("paper-II-individual", "paper-II-swarm"):
+        out = tmp_path / name
+        assert main(["train", "--scenario", name, "--runs", "1", "--episodes", "3", "--quiet",
+                     "--set", "world.max_steps=60", "--out", str(out)]) == 0
+        data = json.loads((out / "results.json").read_text())
+        route = data["runs"][0]["greedy_route"]
+        assert len(route) == 2 and all(len(p) == 2 for p in route[0])
+        # Real-valued positions, every move 1.0 long or a crash (0).
+        (x0, y0), (x1, y1) = route[0][0], route[0][1]
+        assert round(((x1 - x0) ** 2 + (y1 - y0) ** 2) ** 0.5, 9) in (0.0, 1.0)
+        assert data["summary"]["shortest_steps"] == [85, 85]
+        outs.append(str(out / "results.json"))
+    fig, routes = tmp_path / "fig15.png", tmp_path / "fig14.png"
+    assert main(["compare", *outs, "--out", str(fig), "--routes", str(routes)]) == 0
+    assert routes.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert "trials to converge per run" in capsys.readouterr().out
