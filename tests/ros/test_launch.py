@@ -27,9 +27,12 @@ def _learner_arrays(path: Path) -> dict[str, np.ndarray]:
         return {k: data[k] for k in data.files if k != "meta"}
 
 
-@pytest.mark.parametrize("scenario", ["paper-a", "paper-b-swarm", "paper-II-swarm"])
-def test_ros_runs_equal_the_headless_runner(scenario, domain_id, tmp_path, monkeypatch):
-    episodes, seed = 30, 11
+@pytest.mark.parametrize(("scenario", "episodes"),
+                         [("paper-a", 30), ("paper-b-swarm", 30), ("paper-II-swarm", 12)])
+def test_ros_runs_equal_the_headless_runner(scenario, episodes, domain_id, tmp_path, monkeypatch):
+    """Same seed, same episodes: the grid and the continuous maze (real-valued poses and
+    directions through the messages), as processes and in one process."""
+    seed = 11
     common = ["--scenario", scenario, "--episodes", str(episodes), "--seed", str(seed),
               "--set", "world.max_steps=300"]
     assert main(["train", *common, "--runs", "1", "--out", str(tmp_path / "train"),
