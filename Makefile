@@ -6,7 +6,7 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-stamp
 STAMP_TIME := $(shell date +%Y%m%d-%H%M%S)
 
-.PHONY: venv run train test bench clean
+.PHONY: venv run train test bench section32 clean
 
 $(STAMP): setup.py setup.cfg package.xml
 	$(PYTHON) -m venv $(VENV)
@@ -27,6 +27,19 @@ train: $(STAMP)
 test: $(STAMP)
 	$(VENV)/bin/mypy
 	$(PY) -m pytest -q tests
+
+# Section 3.2 in full: the four presets, 10 runs x 2000 trials each (about 1.5 h on 2 cores),
+# then Fig. 15 (learning curves) and Fig. 13/14 (greedy routes) per arena into out/section32/.
+S32 := out/section32
+section32: $(STAMP)
+	for s in paper-I-individual paper-I-swarm paper-II-individual paper-II-swarm; do \
+		$(VENV)/bin/swarm-nf train --scenario $$s --out $(S32)/$$s || exit 1; done
+	$(VENV)/bin/swarm-nf compare $(S32)/paper-I-individual/results.json \
+		$(S32)/paper-I-swarm/results.json --out $(S32)/fig15_open.png \
+		--routes $(S32)/fig13_open_routes.png --title "Simulation I, open square (Fig. 15a)"
+	$(VENV)/bin/swarm-nf compare $(S32)/paper-II-individual/results.json \
+		$(S32)/paper-II-swarm/results.json --out $(S32)/fig15_maze.png \
+		--routes $(S32)/fig14_maze_routes.png --title "Simulation II, maze (Fig. 15b)"
 
 bench: $(STAMP)
 	$(PY) benchmarks/bench_core.py --paper-a

@@ -15,6 +15,7 @@ import multiprocessing as mp
 import os
 import statistics
 import tempfile
+import threading
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -253,9 +254,23 @@ def _last_arrival(arrivals: Sequence[int | None]) -> int | None:
 _counter: Any = None
 
 
-def _init_worker(counter: Any) -> None:
+def _init_worker(counter: Any, trainer_pid: int) -> None:
     global _counter
     _counter = counter
+    threading.Thread(target=_exit_without, args=(trainer_pid,), daemon=True).start()
+
+
+def _exit_without(trainer_pid: int) -> None:
+    """In a worker: end when the trainer is gone (killed, say), instead of running on unseen.
+    The workers' parent is the forkserver, which outlives the trainer while they run."""
+    while True:
+        time.sleep(1.0)
+        try:
+            os.kill(trainer_pid, 0)
+        except ProcessLookupError:
+            os._exit(1)
+        except PermissionError:
+            pass
 
 
 def _count_episode(_steps: int) -> None:
@@ -300,7 +315,9 @@ def train(
             # in whatever state they are in.
             ctx = mp.get_context("forkserver")
             counter = ctx.Value("l", 0)
-            with cf.ProcessPoolExecutor(workers, ctx, _init_worker, (counter,)) as pool:
+            with cf.ProcessPoolExecutor(
+                workers, ctx, _init_worker, (counter, os.getpid())
+            ) as pool:
                 futures = [pool.submit(_worker, scenario, r, out_dir) for r in range(exp.runs)]
                 pending = set(futures)
                 done_before = 0

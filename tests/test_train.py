@@ -86,3 +86,46 @@ def test_missing_init_from_is_a_clear_error(tmp_path):
     scenario = load_scenario("paper-a", None, [*SHORT, f"experiment.init_from={tmp_path}"])
     with pytest.raises(CheckpointError, match="no such learner file"):
         train(scenario, workers=1)
+
+
+def test_workers_end_when_the_trainer_is_killed(tmp_path):
+    """SIGTERM to `swarm-nf train` (not to its process group) must not leave the pool's workers
+    computing on as orphans."""
+    import signal
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+
+    def children(pid):
+        try:
+            return [int(c) for t in Path(f"/proc/{pid}/task").iterdir()
+                    for c in (t / "children").read_text().split()]
+        except FileNotFoundError:
+            return []
+
+    trainer = subprocess.Popen(
+        [sys.executable, "-m", "swarm_nf_ros.cli", "train", "--scenario", "paper-a", "--runs", "2",
+         "--episodes", "2000", "--workers", "2", "--quiet", "--no-plots", "--out", str(tmp_path)],
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+    )
+    deadline = time.monotonic() + 60
+    workers: list[int] = []
+    while time.monotonic() < deadline and len(workers) < 2:
+        workers = [w for c in children(trainer.pid) for w in children(c)]
+        time.sleep(0.1)
+    assert len(workers) >= 2, "the pool's workers never started"
+    trainer.send_signal(signal.SIGTERM)
+    trainer.wait(timeout=30)
+    deadline = time.monotonic() + 15
+    while time.monotonic() < deadline and any(Path(f"/proc/{w}").exists() for w in workers):
+        for w in workers:
+            try:  # reap nothing (not our children); a zombie has no /proc/<pid>/task
+                if Path(f"/proc/{w}/status").read_text().find("State:\tZ") >= 0:
+                    workers = [x for x in workers if x != w]
+            except FileNotFoundError:
+                pass
+        time.sleep(0.2)
+    alive = [w for w in workers if Path(f"/proc/{w}").exists()]
+    assert not alive, f"workers {alive} outlived the trainer"
+    assert not (tmp_path / "results.json").exists()
