@@ -31,7 +31,7 @@ def _pyplot() -> Any:
 def plot_learning_curve(
     curves: dict[str, Sequence[Sequence[int]]], path: Path, title: str, reference: float = 100.0
 ) -> Path:
-    """Mean steps per episode over runs, shaded min-max, one line per label."""
+    """Mean steps per episode over runs (median dashed), shaded min-max, one line per label."""
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(7, 4.2), dpi=120)
     for (label, runs), colour in zip(curves.items(), _COLOURS):
@@ -40,6 +40,9 @@ def plot_learning_curve(
         mean = data.mean(axis=0)
         ax.fill_between(episodes, data.min(axis=0), data.max(axis=0), color=colour, alpha=0.15)
         ax.plot(episodes, mean, color=colour, lw=1.2, label=f"{label} (mean of {len(data)} runs)")
+        if len(data) > 2:
+            ax.plot(episodes, np.median(data, axis=0), color=colour, lw=0.9, ls="--",
+                    label=f"{label} (median)")
         below = np.flatnonzero(mean < reference)
         if below.size:
             ax.axvline(below[0] + 1, color=colour, ls=":", lw=1)
