@@ -94,6 +94,7 @@ def test_workers_end_when_the_trainer_is_killed(tmp_path):
     import signal
     import subprocess
     import sys
+    import threading
     import time
     from pathlib import Path
 
@@ -109,23 +110,28 @@ def test_workers_end_when_the_trainer_is_killed(tmp_path):
          "--episodes", "2000", "--workers", "2", "--quiet", "--no-plots", "--out", str(tmp_path)],
         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
     )
-    deadline = time.monotonic() + 60
-    workers: list[int] = []
-    while time.monotonic() < deadline and len(workers) < 2:
-        workers = [w for c in children(trainer.pid) for w in children(c)]
-        time.sleep(0.1)
-    assert len(workers) >= 2, "the pool's workers never started"
+    def wait_until(predicate, timeout_s):
+        deadline = time.monotonic() + timeout_s
+        tick = threading.Event()
+        while not predicate() and time.monotonic() < deadline:
+            tick.wait(0.1)
+        return predicate()
+
+    def pool_workers():
+        return [w for c in children(trainer.pid) for w in children(c)]
+
+    assert wait_until(lambda: len(pool_workers()) >= 2, 60), "the pool's workers never started"
+    workers = pool_workers()
     trainer.send_signal(signal.SIGTERM)
     trainer.wait(timeout=30)
-    deadline = time.monotonic() + 15
-    while time.monotonic() < deadline and any(Path(f"/proc/{w}").exists() for w in workers):
-        for w in workers:
-            try:  # reap nothing (not our children); a zombie has no /proc/<pid>/task
-                if Path(f"/proc/{w}/status").read_text().find("State:\tZ") >= 0:
-                    workers = [x for x in workers if x != w]
-            except FileNotFoundError:
-                pass
-        time.sleep(0.2)
-    alive = [w for w in workers if Path(f"/proc/{w}").exists()]
+
+    def gone(pid):
+        try:  # not our children: a worker that ended may linger as a zombie of the forkserver
+            return "State:\tZ" in Path(f"/proc/{pid}/status").read_text()
+        except FileNotFoundError:
+            return True
+
+    wait_until(lambda: all(gone(w) for w in workers), 15)
+    alive = [w for w in workers if not gone(w)]
     assert not alive, f"workers {alive} outlived the trainer"
     assert not (tmp_path / "results.json").exists()
