@@ -216,7 +216,15 @@ class FuzzyActorCritic:
             steps = [(a, cfg.beta_w * td * share) for a, share in self._credit]
             bound = cfg.actor_bound
             rules, phi = act_now.rules, act_now.phi
-            if bound is None and len(steps) == 1:
+            if bound is not None:
+                for k, p in zip(rules, phi):
+                    v[k] += dv * p  # Eq. 11
+                    row = w[k]
+                    for a, dw in steps:  # Eq. 12, bounded: w_kj stays in [-b, b]
+                        old = row[a]
+                        row[a] = min(bound, max(-bound, old + dw * p))
+                        sums[a] += row[a] - old
+            elif len(steps) == 1:
                 ((a, dw),) = steps
                 acc = sums[a]
                 for k, p in zip(rules, phi):
@@ -224,7 +232,7 @@ class FuzzyActorCritic:
                     w[k][a] += dw * p  # Eq. 12: only the action taken
                     acc += dw * p
                 sums[a] = acc
-            elif bound is None and len(steps) == 2:
+            else:  # a combined move: its two directions (Eq. 7-9)
                 (a1, dw1), (a2, dw2) = steps
                 acc1, acc2 = sums[a1], sums[a2]
                 for k, p in zip(rules, phi):
@@ -235,14 +243,6 @@ class FuzzyActorCritic:
                     acc1 += dw1 * p
                     acc2 += dw2 * p
                 sums[a1], sums[a2] = acc1, acc2
-            else:
-                for k, p in zip(rules, phi):
-                    v[k] += dv * p  # Eq. 11
-                    row = w[k]
-                    for a, dw in steps:  # Eq. 12, bounded: w_kj stays in [-b, b]
-                        old = row[a]
-                        row[a] = min(bound, max(-bound, old + dw * p)) if bound else old + dw * p
-                        sums[a] += row[a] - old
         self.last_td = td
         self.last_value = v_now
         self._x = nxt
