@@ -50,6 +50,7 @@ ActorNormalization = Literal["firing", "weights"]
 SwarmRule = Literal["printed", "transition", "shaping", "new_cell"]
 Space = Literal["grid", "continuous"]
 ActionMode = Literal["discrete", "combined"]
+ActorUpdate = Literal["printed", "policy_gradient"]
 Segment = tuple[tuple[float, float], tuple[float, float]]
 
 
@@ -91,6 +92,11 @@ class LearnerConfig:
     """Bounded preferences: with a value b, Eq. 12 keeps every actor weight w_kj in [-b, b], so
     the Boltzmann policy (Eq. 6) keeps every action's probability above exp(-2b / T) relative to
     the best. None (the paper): unbounded."""
+    actor_update: ActorUpdate = "printed"
+    """Eq. 12's step for the action taken: ``printed`` beta_w * TD * phi_k;
+    ``policy_gradient`` that times (1 - P(a_t | x_t)), the taken action's part of the gradient of
+    log P (Eq. 6): an action already near-certain stops gaining weight, so a preference learned
+    early can still be overturned. See the README, "Departures from the paper"."""
     actions: ActionMode = "discrete"
     """``discrete``: one of the m = 4 moves (Section 3.1). ``combined``: a move in any direction,
     the linear combination of the two dominant orthogonal directions (Eq. 7-9, Section 3.2);
@@ -122,6 +128,10 @@ class LearnerConfig:
                 math.isfinite(self.actor_bound) and self.actor_bound > 0, "actor_bound",
                 "must be a finite number > 0 or null", self.actor_bound,
             )
+        _require(
+            self.actor_update in get_args(ActorUpdate), "actor_update",
+            f"must be one of {list(get_args(ActorUpdate))}", self.actor_update,
+        )
         _require(
             self.actions in get_args(ActionMode), "actions",
             f"must be one of {list(get_args(ActionMode))}", self.actions,

@@ -165,11 +165,17 @@ class FuzzyActorCritic:
                 acc += e[action]
         self._action = action
         if self.config.actions == "discrete":
-            self._credit = ((action, 1.0),)
+            p = e[action] / sum(e)
+            self._credit = ((action, self._gain(p)),)
             self.last_action_value = values[action]
-            self.last_action_probability = e[action] / sum(e)
+            self.last_action_probability = p
             return action
         return self._combine(action, values, e)
+
+    def _gain(self, p: float) -> float:
+        """The factor of Eq. 12 for an action of probability p: 1 as printed, 1 - p as the
+        taken action's part of the policy gradient (``actor_update: policy_gradient``)."""
+        return 1.0 if self.config.actor_update == "printed" else 1.0 - p
 
     def _combine(
         self, primary: int, values: Sequence[float], e: Sequence[float]
@@ -186,10 +192,13 @@ class FuzzyActorCritic:
         self.last_action_probability = (e[primary] + e[partner]) / sum(e)  # Eq. 7
         self.last_action_value = norm
         if norm == 0.0:  # no direction has a positive value: move along the one drawn
-            self._credit = ((primary, 1.0),)
+            self._credit = ((primary, self._gain(e[primary] / sum(e))),)
             return _BASIS[primary]
         c1, c2 = k1 / norm, k2 / norm
-        self._credit = ((primary, c1), (partner, c2))
+        z = sum(e)
+        self._credit = (
+            (primary, c1 * self._gain(e[primary] / z)), (partner, c2 * self._gain(e[partner] / z))
+        )
         b1, b2 = _BASIS[primary], _BASIS[partner]
         return (c1 * b1[0] + c2 * b2[0], c1 * b1[1] + c2 * b2[1])  # Eq. 8, unit length
 

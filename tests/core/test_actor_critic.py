@@ -86,6 +86,38 @@ def test_eq10_to_12_one_update_by_hand():
     assert learner.w[0][b] == pytest.approx(expected[b] + 0.3 * (0.9 - 0.67))
 
 
+def test_eq12_policy_gradient_scales_the_step_by_one_minus_p():
+    cfg = LearnerConfig(actor_update="policy_gradient")
+    learner = FuzzyActorCritic(cfg, 2, np.random.default_rng(0))
+    learner.reset([1.0, 1.0])
+    learner.w[0] = [0.25, 0.25 + 0.1 * math.log(3.0), 0.25, 0.25]  # P = 1/6, 3/6, 1/6, 1/6
+    a = learner.act()
+    p = [1 / 6, 3 / 6, 1 / 6, 1 / 6][a]
+    assert learner.last_action_probability == pytest.approx(p)
+    before = list(learner.w[0])
+    td = learner.update(-1.0, (1.0, 1.0), False)  # crash: TD = -1 + 0.9 * 1 - 1
+    assert td == pytest.approx(-1.1)
+    assert learner.v == pytest.approx([1.0 - 0.33])  # Eq. 11 unchanged
+    expected = list(before)
+    expected[a] = before[a] + 0.3 * -1.1 * (1 - p)
+    assert learner.w[0] == pytest.approx(expected, abs=1e-15)
+
+
+def test_eq12_policy_gradient_stops_gaining_once_an_action_is_certain():
+    # The printed step adds beta_w * TD however sure the policy already is; the policy-gradient
+    # step adds almost nothing to an action of probability ~1, so a later better one can win.
+    gains = {}
+    for update in ("printed", "policy_gradient"):
+        learner = FuzzyActorCritic(LearnerConfig(actor_update=update), 2, np.random.default_rng(0))
+        learner.reset([1.0, 1.0])
+        learner.w[0] = [5.0, 0.0, 0.0, 0.0]  # action 0: P = 1 - 6e-22 at T = 0.1
+        assert learner.act() == 0
+        learner.update(10.0, (1.0, 1.0), False)  # TD = 10 + 0.9 * 1 - 1 = 9.9
+        gains[update] = learner.w[0][0] - 5.0
+    assert gains["printed"] == pytest.approx(0.3 * 9.9)
+    assert 0.0 <= gains["policy_gradient"] < 1e-15
+
+
 def test_terminal_update_has_no_next_value():
     learner = FuzzyActorCritic(LearnerConfig(), 2, np.random.default_rng(0))
     learner.reset([1.0, 1.0])

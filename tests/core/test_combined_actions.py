@@ -49,6 +49,20 @@ def test_eq12_credits_both_directions_by_their_part_of_the_move():
     assert learner._w_sums == pytest.approx(w, abs=1e-15)
 
 
+def test_eq12_policy_gradient_scales_each_direction_by_one_minus_its_p():
+    values = [0.5, 0.1, 0.2, 0.4]
+    learner = _one_rule(values, actor_update="policy_gradient")
+    learner.act(greedy=True)
+    e = [math.exp((a - 0.5) / 0.1) for a in values]
+    p = [x / sum(e) for x in e]
+    norm = math.hypot(0.5, 0.4)
+    learner.update(2.0, [0.0, 0.0], terminal=True)  # TD = 1.0, as above
+    w = learner.w[0]
+    assert w[UP] == pytest.approx(0.5 + 0.3 * 0.5 / norm * (1 - p[UP]), abs=1e-15)
+    assert w[RIGHT] == pytest.approx(0.4 + 0.3 * 0.4 / norm * (1 - p[RIGHT]), abs=1e-15)
+    assert (w[DOWN], w[LEFT]) == (0.1, 0.2)
+
+
 def test_a_direction_of_negative_value_adds_nothing_to_the_move():
     learner = _one_rule([0.5, 0.1, -0.2, -0.4])
     assert learner.act(greedy=True) == pytest.approx((0.0, 1.0), abs=1e-15)

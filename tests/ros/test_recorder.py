@@ -1,6 +1,7 @@
 """The recorder in a real run: the bag holds every topic, decodable by two outside readers."""
 
 import json
+import time
 
 from rclpy.parameter import Parameter
 from rosbags.highlevel import AnyReader
@@ -29,7 +30,9 @@ def _recorded_run(tmp_path, domain_id, name, seed=4):
 
 
 def test_recorded_bag_decodes_and_matches_the_episode_events(tmp_path, domain_id):
+    before = time.time_ns()
     bag, records = _recorded_run(tmp_path, domain_id, "rec")
+    after = time.time_ns()
     with AnyReader([bag], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
         topics = {c.topic for c in reader.connections}
         counts = {}
@@ -42,6 +45,13 @@ def test_recorded_bag_decodes_and_matches_the_episode_events(tmp_path, domain_id
     # One pose per step plus one per episode start.
     assert counts["/swarm/poses"] == steps + len(records)
     assert len(list(decoded(BagReader(bag)))) == sum(counts.values())
+    # Drained in batches, written in order of reception, stamped when DDS received each one.
+    times: dict[str, list[int]] = {}
+    for m in BagReader(bag).messages():
+        times.setdefault(m.topic, []).append(m.log_time)
+    for topic, ts in times.items():
+        assert ts == sorted(ts), topic
+        assert before <= ts[0] and ts[-1] <= after, topic
     rows, damage = episodes(bag)
     assert not damage
     assert [(r.episode, r.steps, r.arrivals) for r in rows] == [
