@@ -12,7 +12,7 @@ both measured in this run, and prints system / bare; then the same system run re
 (the recorder node), and the rate it costs. It also prints the start-up time to the first step
 of ``swarm-nf run``.
 
-    python benchmarks/bench_ros.py [--steps 3000] [--agents 1,2,4,8]
+    python benchmarks/bench_ros.py [--steps 3000] [--agents 1,2,4,8] [--repeat 3]
 """
 
 from __future__ import annotations
@@ -20,6 +20,8 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shutil
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -174,26 +176,34 @@ def _scenario_file(n: int, steps_per_episode: int, tmp: Path) -> Path:
 
 
 def _run_system(
-    n: int, steps: int, domain_id: int, in_process: bool, tmp: Path, record: bool
-) -> dict:
+    n: int, steps: int, domain_id: int, in_process: bool, tmp: Path, record: bool,
+    extra: tuple[str, ...] = (),
+) -> dict[str, float]:
     per_episode = 500
     episodes = max(1, steps // per_episode)
     out = tmp / f"run_{n}_{'inproc' if in_process else 'procs'}_{'bag' if record else 'nobag'}"
+    out = out.with_name(out.name + "".join(extra).replace("-", "_"))
+    shutil.rmtree(out, ignore_errors=True)
     bag = ["--bag-root", str(tmp / "bags")] if record else ["--no-record"]
     cmd = [sys.executable, "-m", "swarm_nf_ros.cli", "run", "--config",
            str(_scenario_file(n, per_episode, tmp)), "--episodes", str(episodes),
-           "--out", str(out), "--quiet", *bag, *(["--in-process"] if in_process else [])]
+           "--out", str(out), "--quiet", *bag, *(["--in-process"] if in_process else []), *extra]
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id))
     subprocess.run(cmd, env=env, check=True, stdout=subprocess.DEVNULL)
-    record = json.loads((out / "run.json").read_text())
+    result = json.loads((out / "run.json").read_text())
     # From the first episode's start event to the finished event, as the launcher saw them.
-    return {"rate": record["steps_per_s"], "startup": record["startup_s"]}
+    return {"rate": result["steps_per_s"], "startup": result["startup_s"]}
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=3000, help="lockstep steps per measurement")
     parser.add_argument("--agents", default="1,2,4,8", help="agent counts")
+    parser.add_argument("--repeat", type=int, default=3,
+                        help="measurements of each kind, interleaved; the medians are printed")
+    parser.add_argument("--recorder-process", action="store_true",
+                        help="as processes, record from a process of its own (swarm-nf run "
+                        "--recorder-process) instead of the world's")
     parser.add_argument("--bare-agent", type=int, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.bare_agent is not None:
@@ -201,27 +211,37 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     use_fast_discovery()
     base_domain = 150 + os.getpid() % 40
-    print(f"lockstep world steps/s, {args.steps} steps each, {os.cpu_count()} cores, "
-          f"executor {os.environ.get('SWARM_NF_EXECUTOR', 'events')}")
+    print(f"lockstep world steps/s, {args.steps} steps each, median of {args.repeat} interleaved "
+          f"runs, {os.cpu_count()} cores, executor {os.environ.get('SWARM_NF_EXECUTOR', 'events')}")
     print(f"{'N':>3} {'mode':>11} {'bare':>7} {'system':>7} {'sys/bare':>9} {'+bag':>7} "
-          f"{'bag cost':>9} {'start-up s':>11}")
+          f"{'bag cost':>9} {'cost range':>11} {'start-up s':>11}")
     with tempfile.TemporaryDirectory() as tmp_name:
         tmp = Path(tmp_name)
         k = 0
+        extra = ("--recorder-process",) if args.recorder_process else ()
         for n in (int(x) for x in args.agents.split(",")):
             for in_process in (True, False):
-                k += 1
-                bare = _run_bare_world(n, args.steps, base_domain + k % 40, in_process)
-                k += 1
-                system = _run_system(n, args.steps, base_domain + k % 40, in_process, tmp, False)
-                k += 1
-                bagged = _run_system(n, args.steps, base_domain + k % 40, in_process, tmp, True)
+                bare, system, bagged, startup = [], [], [], []
+                for _ in range(args.repeat):
+                    k += 1
+                    bare.append(_run_bare_world(n, args.steps, base_domain + k % 40, in_process))
+                    k += 1
+                    run = _run_system(n, args.steps, base_domain + k % 40, in_process, tmp, False)
+                    system.append(run["rate"])
+                    startup.append(run["startup"])
+                    k += 1
+                    run = _run_system(n, args.steps, base_domain + k % 40, in_process, tmp, True,
+                                      extra)
+                    bagged.append(run["rate"])
+                costs = [1 - b / s for b, s in zip(bagged, system)]  # pairs measured back to back
                 mode = "one process" if in_process else "processes"
-                cost = 1 - bagged["rate"] / system["rate"]
-                print(f"{n:>3} {mode:>11} {bare:>7.0f} {system['rate']:>7.0f} "
-                      f"{system['rate'] / bare:>9.2f} {bagged['rate']:>7.0f} {cost:>8.0%} "
-                      f"{system['startup']:>11.2f}", flush=True)
+                sys_rate, bag_rate = statistics.median(system), statistics.median(bagged)
+                print(f"{n:>3} {mode:>11} {statistics.median(bare):>7.0f} {sys_rate:>7.0f} "
+                      f"{sys_rate / statistics.median(bare):>9.2f} {bag_rate:>7.0f} "
+                      f"{1 - bag_rate / sys_rate:>8.0%} {min(costs):>5.0%}..{max(costs):<4.0%} "
+                      f"{statistics.median(startup):>11.2f}", flush=True)
     print("system: world + agents, no bag; +bag: the same run recorded by the recorder node;")
+    print("bag cost: 1 - median(+bag) / median(system); cost range: over the back-to-back pairs")
     print("targets: system/bare >= 0.60; bag cost <= 20%; start-up to the first step <= 3 s "
           "with 8 agent processes")
     return 0
