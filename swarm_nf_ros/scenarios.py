@@ -14,7 +14,7 @@ from swarm_nf_ros.config import (
 )
 from swarm_nf_ros.errors import UnknownScenarioError
 
-__all__ = ["SCENARIOS", "get_scenario"]
+__all__ = ["SCENARIOS", "SWARM_LEARNER", "TABLE_I_PG", "get_scenario"]
 
 _GOAL_B = (Rect(x=(31.0, 36.0), y=(31.0, 36.0)),)
 _STARTS_B = ((1.0, 4.0), (3.0, 1.0))
@@ -25,11 +25,22 @@ _STARTS_C4 = (*_STARTS_C3, (4.0, 4.0))
 
 _INDIVIDUAL = RewardConfig(swarm=False)
 _SWARM_PRINTED = RewardConfig(swarm=True, swarm_rule="printed")
-_SWARM = RewardConfig(swarm=True, swarm_rule="transition", r_swarm=0.02, r_a_swarm=-0.02)
-"""The swarm presets' rule: +0.02 on the step into band, -0.02 on the step out of it, 0 while
-staying. 0.02 keeps every swarm bonus below what the goal is worth at the start (0.02 <
-(1 - gamma) * 100 * 0.9^57 = 0.025). See the README, "Swarm rewards: what the paper prints and
-what works"."""
+_SWARM = RewardConfig(swarm=True, swarm_rule="printed", r_swarm=0.3, r_a_swarm=-0.3)
+"""The swarm presets' rewards: Eq. 15 as printed (every step in band +r_swarm, out of band
+r_a-swarm), at +-0.3 rather than Table I's +-1, with :data:`SWARM_LEARNER`. See the README,
+"Swarm rewards: what the paper prints and what works"."""
+TABLE_I_PG = LearnerConfig(actor_update="policy_gradient")
+"""Table I's learner with Eq. 12's step scaled by 1 - P(a_t | x_t) (``actor_update:
+policy_gradient``): an action that is already near-certain stops gaining weight, so a detour
+that gathered a large weight early can still be unlearned. paper-a, 100 runs each: the greedy
+route is the shortest (70) in 96 against 86 with Eq. 12 as printed (Fisher p = 0.024). See the
+README, "Departures from the paper"."""
+SWARM_LEARNER = LearnerConfig(gamma=0.99, v_init=100.0)
+"""Table I's learner with gamma 0.99 (at 0.9 the goal 57 steps away is worth 100 * 0.9^57 =
+0.25 from the start, less than any swarm term that shapes routes; at 0.99 it is worth 56) and
+v_init = r_goal = 100, no state valued below what it can be worth: staying in band pays
+r_swarm / (1 - gamma) = 30 at most, so with the critic starting above that, hovering earns
+negative TD errors from the first step instead of being reinforced until its value is reached."""
 
 # --- Section 3.2: the continuous square and the maze ---------------------------------------
 
@@ -62,9 +73,9 @@ _II_SWARM = RewardConfig(
     swarm=True, swarm_rule="transition", crash=-10.0, corner=-20.0, r_swarm=0.02,
     r_a_swarm=-0.02, a_swarm_distance=True,
 )
-"""Table II's rewards with the swarm term of the discrete presets: the transition rule at the
-same scale, +0.02 on the step into band and -0.02 * D (Table II's distance-proportional "-dis",
-scaled alike) on the step out of it."""
+"""Table II's rewards with a swarm term that lets the routes converge: the transition rule,
++0.02 on the step into band and -0.02 * D (Table II's distance-proportional "-dis", scaled
+alike) on the step out of it (the discrete presets' rule when Section 3.2 was measured)."""
 
 
 def _build() -> dict[str, ScenarioConfig]:
@@ -74,7 +85,7 @@ def _build() -> dict[str, ScenarioConfig]:
         ScenarioConfig(
             name="paper-a",
             description="Simulation (a): one agent from (1,1) to the goal cell (36,36).",
-            learner=table_i,
+            learner=TABLE_I_PG,
             world=WorldConfig(starts=((1.0, 1.0),), goals=(Rect(x=(36.0, 36.0), y=(36.0, 36.0)),)),
             rewards=_INDIVIDUAL,
         ),
@@ -88,10 +99,9 @@ def _build() -> dict[str, ScenarioConfig]:
         ScenarioConfig(
             name="paper-b-swarm",
             description=(
-                "Simulation (b) with swarm rewards +-0.02 on entering/leaving the band"
-                " (rewards.swarm_rule: transition)."
+                "Simulation (b) with swarm rewards: Eq. 15 at +-0.3, gamma 0.99, v_init 100."
             ),
-            learner=table_i,
+            learner=SWARM_LEARNER,
             world=b_world,
             rewards=_SWARM,
         ),
@@ -105,14 +115,14 @@ def _build() -> dict[str, ScenarioConfig]:
         ScenarioConfig(
             name="paper-c3",
             description="Simulation (c): three agents, (b)'s starts plus (1,1), swarm rewards.",
-            learner=table_i,
+            learner=SWARM_LEARNER,
             world=replace(b_world, starts=_STARTS_C3),
             rewards=_SWARM,
         ),
         ScenarioConfig(
             name="paper-c4",
             description="Simulation (c): four agents, paper-c3's starts plus (4,4), swarm rewards.",
-            learner=table_i,
+            learner=SWARM_LEARNER,
             world=replace(b_world, starts=_STARTS_C4),
             rewards=_SWARM,
         ),
@@ -122,7 +132,7 @@ def _build() -> dict[str, ScenarioConfig]:
                 "Simulation (d): paper-b-swarm's trained agents restarted from (1,22) and (19,1),"
                 " evaluated without learning."
             ),
-            learner=table_i,
+            learner=SWARM_LEARNER,
             world=replace(b_world, starts=((1.0, 22.0), (19.0, 1.0))),
             rewards=_SWARM,
             experiment=ExperimentConfig(

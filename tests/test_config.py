@@ -78,9 +78,10 @@ def test_swarm_rule_defaults_and_presets():
     assert printed.world == get_scenario("paper-b-swarm").world
     for name in ("paper-b-swarm", "paper-c3", "paper-c4", "paper-d"):
         r = get_scenario(name).rewards
-        assert (r.swarm, r.swarm_rule, r.r_swarm, r.r_a_swarm) == (
-            True, "transition", 0.02, -0.02,
-        ), name
+        assert (r.swarm, r.swarm_rule, r.r_swarm, r.r_a_swarm) == (True, "printed", 0.3, -0.3), name
+        learner = get_scenario(name).learner
+        assert (learner.gamma, learner.v_init) == (0.99, 100.0), name
+        assert learner.v_init >= r.r_swarm / (1 - learner.gamma)  # hovering is never reinforced
     ok = apply_overrides(get_scenario("paper-b-swarm"), [
         parse_override("rewards.swarm_rule=shaping"), parse_override("rewards.shaping_gamma=1"),
     ])
@@ -186,3 +187,9 @@ def test_bad_arena_yaml(tmp_path, text, message):
     path.write_text(text)
     with pytest.raises(ConfigError, match=message):
         load_yaml(path)
+
+
+def test_paper_a_takes_eq12_with_the_policy_gradient_factor():
+    assert get_scenario("paper-a").learner == LearnerConfig(actor_update="policy_gradient")
+    printed = apply_overrides(get_scenario("paper-a"), [parse_override("learner.actor_update=printed")])
+    assert printed.learner == LearnerConfig()
