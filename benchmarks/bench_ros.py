@@ -176,18 +176,16 @@ def _scenario_file(n: int, steps_per_episode: int, tmp: Path) -> Path:
 
 
 def _run_system(
-    n: int, steps: int, domain_id: int, in_process: bool, tmp: Path, record: bool,
-    extra: tuple[str, ...] = (),
+    n: int, steps: int, domain_id: int, in_process: bool, tmp: Path, record: bool
 ) -> dict[str, float]:
     per_episode = 500
     episodes = max(1, steps // per_episode)
     out = tmp / f"run_{n}_{'inproc' if in_process else 'procs'}_{'bag' if record else 'nobag'}"
-    out = out.with_name(out.name + "".join(extra).replace("-", "_"))
     shutil.rmtree(out, ignore_errors=True)
     bag = ["--bag-root", str(tmp / "bags")] if record else ["--no-record"]
     cmd = [sys.executable, "-m", "swarm_nf_ros.cli", "run", "--config",
            str(_scenario_file(n, per_episode, tmp)), "--episodes", str(episodes),
-           "--out", str(out), "--quiet", *bag, *(["--in-process"] if in_process else []), *extra]
+           "--out", str(out), "--quiet", *bag, *(["--in-process"] if in_process else [])]
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id))
     subprocess.run(cmd, env=env, check=True, stdout=subprocess.DEVNULL)
     result = json.loads((out / "run.json").read_text())
@@ -201,9 +199,6 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--agents", default="1,2,4,8", help="agent counts")
     parser.add_argument("--repeat", type=int, default=3,
                         help="measurements of each kind, interleaved; the medians are printed")
-    parser.add_argument("--recorder-process", action="store_true",
-                        help="as processes, record from a process of its own (swarm-nf run "
-                        "--recorder-process) instead of the world's")
     parser.add_argument("--bare-agent", type=int, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.bare_agent is not None:
@@ -218,7 +213,6 @@ def main(argv: list[str] | None = None) -> int:
     with tempfile.TemporaryDirectory() as tmp_name:
         tmp = Path(tmp_name)
         k = 0
-        extra = ("--recorder-process",) if args.recorder_process else ()
         for n in (int(x) for x in args.agents.split(",")):
             for in_process in (True, False):
                 bare, system, bagged, startup = [], [], [], []
@@ -230,8 +224,7 @@ def main(argv: list[str] | None = None) -> int:
                     system.append(run["rate"])
                     startup.append(run["startup"])
                     k += 1
-                    run = _run_system(n, args.steps, base_domain + k % 40, in_process, tmp, True,
-                                      extra)
+                    run = _run_system(n, args.steps, base_domain + k % 40, in_process, tmp, True)
                     bagged.append(run["rate"])
                 costs = [1 - b / s for b, s in zip(bagged, system)]  # pairs measured back to back
                 mode = "one process" if in_process else "processes"

@@ -129,7 +129,6 @@ def cmd_run(args: argparse.Namespace) -> int:
         world_params=world_params,
         bag_root=None if args.no_record else Path(args.bag_root),
         bag_name=args.bag_name or "",
-        recorder_process=args.recorder_process,
     )
     return launch(opts)
 
@@ -301,9 +300,6 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--bag-root", default="msg_bags", metavar="DIR",
                    help="folder of the bags (default msg_bags)")
     p.add_argument("--bag-name", metavar="NAME", help="bag name (default <scenario>-<time>)")
-    p.add_argument("--recorder-process", action="store_true",
-                   help="as processes, record from a process of its own (default: the "
-                   "recorder runs in the world's process)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_run)
 

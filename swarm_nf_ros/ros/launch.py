@@ -48,10 +48,6 @@ class LaunchOptions:
     bag_root: Path | None = Path("msg_bags")
     """Record the run into ``bag_root/bag_name``; None records nothing."""
     bag_name: str = ""
-    recorder_process: bool = False
-    """As processes, record from a process of its own; by default the recorder runs in the
-    world's process (composed on its executor), so that the world's messages reach it without
-    crossing processes."""
 
 
 def _probe_domain(domain_id: int, wait_s: float) -> bool:
@@ -222,14 +218,9 @@ def _launch_processes(
     _write_params_file(opts, params_file)
     ros_args = ["--ros-args", "--params-file", str(params_file)]
     commands: dict[str, list[str]] = {}
-    compose = []
-    if opts.bag_root is not None and opts.recorder_process:
+    if opts.bag_root is not None:
         commands["recorder"] = [sys.executable, "-m", "swarm_nf_ros.ros.recorder", *ros_args]
-    elif opts.bag_root is not None:
-        compose = ["--with-recorder"]
-    commands["world"] = [
-        sys.executable, "-m", "swarm_nf_ros.ros.world_node", *compose, *ros_args,
-    ]
+    commands["world"] = [sys.executable, "-m", "swarm_nf_ros.ros.world_node", *ros_args]
     for i in range(opts.scenario.world.n_agents):
         commands[f"agent_{i}"] = [
             sys.executable, "-m", "swarm_nf_ros.ros.agent_node", "--index", str(i), *ros_args,

@@ -96,19 +96,15 @@ def _bad_input(label: str, exc: BaseException) -> int:
     return EXIT_BAD_INPUT
 
 
-Factory = Callable[[], Any]
-
-
 def node_main(
     parser: argparse.ArgumentParser,
     argv: Sequence[str] | None,
-    build: Callable[[argparse.Namespace], tuple[Factory | Sequence[Factory], str]],
+    build: Callable[[argparse.Namespace], tuple[Callable[[], Any], str]],
     *,
     hard_exit: bool = False,
 ) -> int:
     """A node script's main(): parse its own arguments (ROS arguments removed), then
-    :func:`run_single_node` with the factory (or factories: the first is the process's main
-    node, the others its companions on the same executor) and label ``build`` makes of them."""
+    :func:`run_single_node` with the factory and label ``build`` makes of them."""
     from rclpy.utilities import remove_ros_args
 
     argv = list(sys.argv if argv is None else argv)
@@ -116,33 +112,21 @@ def node_main(
         args = parser.parse_args(remove_ros_args(args=argv)[1:])
     except SystemExit as exc:
         return int(exc.code or 0)
-    made, label = build(args)
-    factories = list(made) if isinstance(made, Sequence) else [made]
-    return run_single_node(
-        factories[0], argv, label, hard_exit=hard_exit, companions=factories[1:]
-    )
+    factory, label = build(args)
+    return run_single_node(factory, argv, label, hard_exit=hard_exit)
 
 
 def run_single_node(
-    factory: Factory,
-    argv: Sequence[str],
-    label: str,
-    *,
-    hard_exit: bool = False,
-    companions: Sequence[Factory] = (),
+    factory: Callable[[], Any], argv: Sequence[str], label: str, *, hard_exit: bool = False
 ) -> int:
     """init / build / spin until the node is done / destroy / shutdown, as a script's main().
-
-    ``companions`` are nodes that share the process and its executor (as nodes composed in
-    one container do): built first, spun until they are done too (at most
-    :data:`LINGER_S` after the main node), shut down with it.
 
     ``hard_exit`` ends the process with ``os._exit`` once the work is saved and the output
     flushed, skipping the node's DDS teardown: Fast DDS 2.14 can busy-spin forever in
     ``destroy_node`` when a peer process exits at the same moment (seen in about 1 of 20
     two-process runs), and a process that is about to end loses nothing by not tearing down.
     """
-    code = _run_single_node(factory, companions, argv, label, destroy=not hard_exit)
+    code = _run_single_node(factory, argv, label, destroy=not hard_exit)
     if hard_exit:
         sys.stdout.flush()
         sys.stderr.flush()
@@ -164,49 +148,32 @@ class RunnableNode(Protocol):
 
 
 def _run_single_node(
-    factory: Factory, companions: Sequence[Factory], argv: Sequence[str], label: str,
-    destroy: bool,
+    factory: Callable[[], Any], argv: Sequence[str], label: str, destroy: bool
 ) -> int:
     use_fast_discovery()
     rclpy.init(args=list(argv))
-    nodes: list[RunnableNode] = []
+    node: RunnableNode | None = None
     try:
         try:
-            for make in companions:
-                nodes.append(make())
-            node: RunnableNode = factory()
+            node = factory()
         except (SwarmNfError, ParameterException) as exc:
             return _bad_input(label, exc)
-        nodes.insert(0, node)
         executor = make_executor()
-        for n in nodes:
-            executor.add_node(typing.cast(Node, n))
+        executor.add_node(typing.cast(Node, node))
         try:
             spin_until_done(executor, node.done)
-            # e.g. the world lets the agents hear the last event before its writers go away;
-            # a companion recorder closes its bag.
-            spin_until(
-                executor,
-                lambda: all(n.ready_to_exit() for n in nodes)
-                and all(n.done.done() for n in nodes[1:]),
-                LINGER_S,
-            )
+            # e.g. the world lets the agents hear the last event before its writers go away.
+            spin_until(executor, node.ready_to_exit, LINGER_S)
         except (KeyboardInterrupt, ExternalShutdownException):
-            for n in nodes:
-                n.on_shutdown()
+            node.on_shutdown()
             return 130
-        for n in nodes[1:]:
-            if not n.done.done():
-                n.on_shutdown()
-        failed = [n.error for n in nodes if n.error]
-        if failed:
-            print(f"ERROR: {label}: {failed[0]}", file=sys.stderr)
+        if node.error:
+            print(f"ERROR: {label}: {node.error}", file=sys.stderr)
             return EXIT_FAILED
         return 0
     finally:
-        if destroy:
-            for n in nodes:
-                n.destroy_node()
+        if node is not None and destroy:
+            node.destroy_node()
         rclpy.try_shutdown()
 
 

@@ -13,7 +13,7 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from functools import partial
 from typing import Any
 
@@ -303,20 +303,7 @@ def main(argv: Sequence[str] | None = None, *, hard_exit: bool = False) -> int:
         description="The arena, rewards and sim time. ROS parameters after --ros-args "
         "(-p scenario:=paper-a, --params-file FILE); see the README.",
     )
-    parser.add_argument(
-        "--with-recorder", action="store_true",
-        help="also run the recorder node in this process, on the same executor (as composed "
-        "nodes): the world's messages then reach it without crossing processes",
-    )
-
-    def build(args: argparse.Namespace) -> tuple[list[Callable[[], Any]], str]:
-        if not args.with_recorder:
-            return [WorldNode], "world"
-        from swarm_nf_ros.ros.recorder import RecorderNode
-
-        return [WorldNode, RecorderNode], "world"
-
-    return node_main(parser, argv, build, hard_exit=hard_exit)
+    return node_main(parser, argv, lambda _args: (WorldNode, "world"), hard_exit=hard_exit)
 
 
 def script() -> None:

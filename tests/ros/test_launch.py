@@ -113,23 +113,20 @@ def _watch_events(domain_id: int):
     return context, executor, node, kinds
 
 
-@pytest.mark.parametrize("recorder", ["composed", "own-process"])
-def test_ctrl_c_stops_every_child_and_keeps_the_data(domain_id, tmp_path, recorder):
+def test_ctrl_c_stops_every_child_and_keeps_the_data(domain_id, tmp_path):
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id))
     out = tmp_path / "run"
-    own = ["--recorder-process"] if recorder == "own-process" else []
     launcher = subprocess.Popen(
         [sys.executable, "-m", "swarm_nf_ros.cli", "run", "--scenario", "paper-b-individual",
          "--episodes", "500", "--set", "world.max_steps=400", "--out", str(out), "--quiet",
-         "--bag-root", str(tmp_path / "bags"), "--bag-name", "interrupted", *own],
+         "--bag-root", str(tmp_path / "bags"), "--bag-name", "interrupted"],
         env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )
     context, executor, node, kinds = _watch_events(domain_id)
     try:
         assert spin_until(executor, lambda: kinds.count("end") >= 2, 60)
         children = _children(launcher.pid)
-        # world (with the recorder composed in, or the recorder in a process of its own), agents
-        assert len(children) == (4 if own else 3)
+        assert len(children) == 4  # recorder, world, two agents
         launcher.send_signal(signal.SIGINT)
         try:
             _, stderr = launcher.communicate(timeout=60)
