@@ -5,10 +5,9 @@ and re-encoded. The bag is finalised when the world announces the end (or on SIG
 
 The recording subscriptions ("taps") are not handed to the executor: a timer takes whatever
 they hold every :data:`DRAIN_PERIOD_S` and writes it in order of reception, each message stamped
-with the time DDS received it. Dispatching each message as its own callback cost the lockstep
-rate about a third (8 extra callbacks per step with 2 agents); draining in batches costs a few
-microseconds per message. The taps keep up to :data:`TAP_DEPTH` messages per topic between
-drains, far more than any topic gets in one period.
+with the time DDS received it: a take and a write per message, without an executor callback for
+each (8 per step with 2 agents). The taps keep up to :data:`TAP_DEPTH` messages per topic
+between drains, far more than any topic gets in one period.
 """
 
 from __future__ import annotations
