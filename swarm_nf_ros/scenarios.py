@@ -35,12 +35,13 @@ policy_gradient``): an action that is already near-certain stops gaining weight,
 that gathered a large weight early can still be unlearned. paper-a, 100 runs each: the greedy
 route is the shortest (70) in 96 against 86 with Eq. 12 as printed (Fisher p = 0.024). See the
 README, "Departures from the paper"."""
-SWARM_LEARNER = LearnerConfig(gamma=0.99, v_init=100.0)
-"""Table I's learner with gamma 0.99 (at 0.9 the goal 57 steps away is worth 100 * 0.9^57 =
-0.25 from the start, less than any swarm term that shapes routes; at 0.99 it is worth 56) and
-v_init = r_goal = 100, no state valued below what it can be worth: staying in band pays
-r_swarm / (1 - gamma) = 30 at most, so with the critic starting above that, hovering earns
-negative TD errors from the first step instead of being reinforced until its value is reached."""
+SWARM_LEARNER = LearnerConfig(gamma=0.995, v_init=100.0)
+"""Table I's learner with gamma 0.995 (at 0.9 the goal 57 steps away is worth 100 * 0.9^57 =
+0.25 from the start, less than any swarm term that shapes routes; at 0.995 it is worth 75, and a
+step of detour costs 0.5% of it) and v_init = r_goal = 100, no state valued below what it can be
+worth: staying in band pays r_swarm / (1 - gamma) = 60 at most, so with the critic starting above
+that, hovering earns negative TD errors from the first step instead of being reinforced until its
+value is reached."""
 
 # --- Section 3.2: the continuous square and the maze ---------------------------------------
 
@@ -99,7 +100,7 @@ def _build() -> dict[str, ScenarioConfig]:
         ScenarioConfig(
             name="paper-b-swarm",
             description=(
-                "Simulation (b) with swarm rewards: Eq. 15 at +-0.3, gamma 0.99, v_init 100."
+                "Simulation (b) with swarm rewards: Eq. 15 at +-0.3, gamma 0.995, v_init 100."
             ),
             learner=SWARM_LEARNER,
             world=b_world,

@@ -80,7 +80,7 @@ def test_swarm_rule_defaults_and_presets():
         r = get_scenario(name).rewards
         assert (r.swarm, r.swarm_rule, r.r_swarm, r.r_a_swarm) == (True, "printed", 0.3, -0.3), name
         learner = get_scenario(name).learner
-        assert (learner.gamma, learner.v_init) == (0.99, 100.0), name
+        assert (learner.gamma, learner.v_init) == (0.995, 100.0), name
         assert learner.v_init >= r.r_swarm / (1 - learner.gamma)  # hovering is never reinforced
     ok = apply_overrides(get_scenario("paper-b-swarm"), [
         parse_override("rewards.swarm_rule=shaping"), parse_override("rewards.shaping_gamma=1"),
