@@ -152,11 +152,12 @@ class FuzzyActorCritic:
         top = max(values)
         t = self.config.temperature
         e = [math.exp((a - top) / t) for a in values]
+        z = sum(e)
         if greedy:
             action = values.index(top)
         else:
             # Eq. 6 by inverse CDF on one uniform draw, unnormalised to save a division.
-            u = self.rng.random() * sum(e)
+            u = self.rng.random() * z
             action = 0
             acc = e[0]
             last = len(e) - 1
@@ -165,12 +166,12 @@ class FuzzyActorCritic:
                 acc += e[action]
         self._action = action
         if self.config.actions == "discrete":
-            p = e[action] / sum(e)
+            p = e[action] / z
             self._credit = ((action, self._gain(p)),)
             self.last_action_value = values[action]
             self.last_action_probability = p
             return action
-        return self._combine(action, values, e)
+        return self._combine(action, values, e, z)
 
     def _gain(self, p: float) -> float:
         """The factor of Eq. 12 for an action of probability p: 1 as printed, 1 - p as the
@@ -178,9 +179,10 @@ class FuzzyActorCritic:
         return 1.0 if self.config.actor_update == "printed" else 1.0 - p
 
     def _combine(
-        self, primary: int, values: Sequence[float], e: Sequence[float]
+        self, primary: int, values: Sequence[float], e: Sequence[float], z: float
     ) -> tuple[float, float]:
-        """Eq. 7-9: the move made of ``primary`` and the better direction orthogonal to it."""
+        """Eq. 7-9: the move made of ``primary`` and the better direction orthogonal to it
+        (``e``: the unnormalised Eq. 6 weights, ``z`` their sum)."""
         o1, o2 = _ORTHOGONAL[primary]
         if values[o1] == values[o2]:
             partner = o1 if self.rng.random() < 0.5 else o2
@@ -189,13 +191,12 @@ class FuzzyActorCritic:
         k1 = max(values[primary], 0.0)
         k2 = max(values[partner], 0.0)
         norm = math.hypot(k1, k2)  # Eq. 9, z = 2
-        self.last_action_probability = (e[primary] + e[partner]) / sum(e)  # Eq. 7
+        self.last_action_probability = (e[primary] + e[partner]) / z  # Eq. 7
         self.last_action_value = norm
         if norm == 0.0:  # no direction has a positive value: move along the one drawn
-            self._credit = ((primary, self._gain(e[primary] / sum(e))),)
+            self._credit = ((primary, self._gain(e[primary] / z)),)
             return _BASIS[primary]
         c1, c2 = k1 / norm, k2 / norm
-        z = sum(e)
         self._credit = (
             (primary, c1 * self._gain(e[primary] / z)), (partner, c2 * self._gain(e[partner] / z))
         )
