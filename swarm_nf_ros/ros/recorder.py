@@ -2,12 +2,6 @@
 
 Subscriptions are serialized (``raw=True``): the CDR bytes are written untouched, never decoded
 and re-encoded. The bag is finalised when the world announces the end (or on SIGINT/SIGTERM).
-
-The recording subscriptions ("taps") are not handed to the executor: a timer takes whatever
-they hold every :data:`DRAIN_PERIOD_S` and writes it in order of reception, each message stamped
-with the time DDS received it: a take and a write per message, without an executor callback for
-each (8 per step with 2 agents). The taps keep up to :data:`TAP_DEPTH` messages per topic
-between drains, far more than any topic gets in one period.
 """
 
 from __future__ import annotations
@@ -16,7 +10,8 @@ import argparse
 import json
 import sys
 import time
-from collections.abc import Iterator, Sequence
+from collections.abc import Sequence
+from functools import partial
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -24,7 +19,6 @@ from geometry_msgs.msg import PoseArray, TwistStamped, Vector3Stamped
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile
-from rclpy.subscription import Subscription
 from rclpy.task import Future
 from rcl_interfaces.msg import ParameterDescriptor
 from rosgraph_msgs.msg import Clock
@@ -47,20 +41,10 @@ from swarm_nf_ros.ros.topics import (
 __all__ = ["RecorderNode", "default_bag_name", "main", "system_topics"]
 
 _GRACE_S = 0.5
-DRAIN_PERIOD_S = 0.01
-TAP_DEPTH = 1000
 
 
 def _type_name(cls: type) -> str:
     return f"{cls.__module__.split('.')[0]}/msg/{cls.__name__}"
-
-
-def _tap_qos(qos: QoSProfile) -> QoSProfile:
-    """The offered QoS, with room for every message that arrives between two drains."""
-    return QoSProfile(
-        history=qos.history, depth=max(qos.depth, TAP_DEPTH),
-        reliability=qos.reliability, durability=qos.durability,
-    )
 
 
 def _spec(qos: QoSProfile) -> QosSpec:
@@ -92,10 +76,6 @@ def default_bag_name(scenario: str) -> str:
     return f"{scenario}-{time.strftime('%Y%m%d-%H%M%S')}"
 
 
-def _drained(_msg: bytes) -> None:
-    raise AssertionError("a recorder tap was dispatched by an executor")
-
-
 class RecorderNode(Node):
     """Records the run's topics; ``done`` completes once the bag is closed."""
 
@@ -105,8 +85,6 @@ class RecorderNode(Node):
         context: Any = None,
         parameter_overrides: Sequence[Parameter] | None = None,
     ) -> None:
-        self._taps: list[tuple[str, Subscription]] = []
-        self._tap_set: set[Subscription] = set()
         super().__init__("recorder", context=context,
                          parameter_overrides=list(parameter_overrides or []))
         values = _declare(self, _SCENARIO_PARAMS)
@@ -132,38 +110,17 @@ class RecorderNode(Node):
         )
         for topic, cls, qos in system_topics(n):
             self.writer.add_topic(topic, _type_name(cls), _spec(qos))
-            tap = self.create_subscription(cls, topic, _drained, _tap_qos(qos), raw=True)
-            self._taps.append((topic, tap))
-            self._tap_set.add(tap)
+            self.create_subscription(cls, topic, partial(self._on_message, topic), qos, raw=True)
         self.create_subscription(DiagnosticArray, EPISODE, self._on_event, EVENT_QOS)
         self.done: Future = Future()
         self.error: str | None = None
         self._ended_at: float | None = None
         self.create_timer(0.05, self._check_end)
-        self.create_timer(DRAIN_PERIOD_S, self._drain)
         self.get_logger().info(f"recording {len(system_topics(n))} topics to {self.writer.folder}")
 
-    @property
-    def subscriptions(self) -> Iterator[Subscription]:
-        """What executors dispatch: not the taps, which :meth:`_drain` empties."""
-        for sub in super().subscriptions:
-            if sub not in self._tap_set:
-                yield sub
-
-    def _drain(self) -> None:
-        """Take every message the taps hold; write them in order of reception."""
-        if self.done.done():
-            return
-        batch: list[tuple[int, int, str, bytes]] = []
-        for topic, tap in self._taps:
-            handle = tap.handle
-            with handle:
-                while (got := handle.take_message(tap.msg_type, True)) is not None:
-                    data, info = got
-                    batch.append((info["received_timestamp"], len(batch), topic, data))
-        batch.sort()
-        for received, _, topic, data in batch:
-            self.writer.write(topic, data, received)
+    def _on_message(self, topic: str, data: bytes) -> None:
+        if not self.done.done():
+            self.writer.write(topic, data, time.time_ns())
 
     def _on_event(self, msg: DiagnosticArray) -> None:
         if convert.event_from_msg(msg)[1] in ("finished", "aborted") and self._ended_at is None:
@@ -180,10 +137,6 @@ class RecorderNode(Node):
     def on_shutdown(self) -> None:
         """Finalise the bag (also on Ctrl-C and SIGTERM)."""
         if not self.done.done():
-            try:
-                self._drain()
-            except Exception as exc:  # a context already shut down: keep what was written
-                self.get_logger().warning(f"last drain failed ({exc}); closing the bag")
             self.writer.close()
             self.get_logger().info(f"closed {self.writer.folder}")
             self.done.set_result(None)
