@@ -68,6 +68,11 @@ def info(path: Path) -> tuple[str, list[str]]:
         f"Agents:            {custom.get('swarm_nf.agents', 'unknown')}",
         f"Episodes:          {ends} recorded (of {custom.get('swarm_nf.episodes', '?')} planned)",
     ]
+    lost = json.loads(custom.get("swarm_nf.lost_messages", "{}"))
+    if lost:
+        per_topic = ", ".join(f"{n} on {t}" for t, n in sorted(lost.items()))
+        lines.append(f"Lost messages:     {sum(lost.values())} ({per_topic}): the recorder fell "
+                     "behind and DDS no longer held them")
     return "\n".join(lines), reader.damage
 
 

@@ -133,6 +133,10 @@ class BagWriter:
             self._start = log_time_ns
         self._end = max(self._end, log_time_ns)
 
+    def set_custom(self, key: str, value: str) -> None:
+        """Add to the custom data that :meth:`close` writes into the metadata."""
+        self._custom[key] = value
+
     def info(self) -> dict[str, Any]:
         """rosbag2 version-9 metadata of what has been written."""
         start = self._start or 0

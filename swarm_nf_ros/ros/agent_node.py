@@ -77,14 +77,33 @@ class AgentNode(Node):
             if s.diagnostics
             else None
         )
-        self.create_subscription(PoseArray, POSES, self._on_poses, STEP_QOS)
         self.create_subscription(Vector3Stamped, "reward", self._on_reward, STEP_QOS)
+        self._join_timer = None
+        if s.recorder:
+            self._join_timer = self.create_timer(0.01, self._join_poses)
+        else:
+            self._join_poses()
         self.create_subscription(DiagnosticArray, EPISODE, self._on_event, EVENT_QOS)
         self.get_logger().info(
             f"{s.scenario.name}: agent {index} of {s.scenario.world.n_agents}, seed {seed}, "
             f"learning {'on' if s.learning else 'off'}"
             + (f", resumed from {s.resume_from}" if s.resume_from else "")
         )
+
+    def _join_poses(self) -> None:
+        """Subscribe to the poses: the world starts once every agent is on them.
+
+        With a recorder, not before the recorder is matched on this agent's action and
+        diagnostics: the recorder may hear these publishers before they hear it, and what a
+        publisher sends before it has matched a reader reaches it only from its short history.
+        """
+        if self._join_timer is not None:
+            wanted = [(self._action_pub, 2)] + ([(self._diag_pub, 1)] if self._diag_pub else [])
+            if any(pub.get_subscription_count() < n for pub, n in wanted):
+                return
+            self._join_timer.cancel()
+            self._join_timer = None
+        self.create_subscription(PoseArray, POSES, self._on_poses, STEP_QOS)
 
     # --- messages in ------------------------------------------------------------------------
 

@@ -101,9 +101,10 @@ def _recorder_params(opts: LaunchOptions) -> dict[str, Any]:
 
 def _write_params_file(opts: LaunchOptions, path: Path) -> None:
     world = dict(opts.world_params)
-    doc: dict[str, Any] = {"/**": {"ros__parameters": _shared_params(opts)}}
+    shared = _shared_params(opts)
+    doc: dict[str, Any] = {"/**": {"ros__parameters": shared}}
     if opts.bag_root is not None:
-        world["recorder"] = True
+        shared["recorder"] = True  # the world and the agents wait for it
         doc["/recorder"] = {"ros__parameters": _recorder_params(opts)}
     doc["/world"] = {"ros__parameters": world}
     for i in range(opts.scenario.world.n_agents):
@@ -265,12 +266,12 @@ def _launch_in_process(opts: LaunchOptions, domain_id: int, stop: _StopRequest) 
         for i in range(opts.scenario.world.n_agents)
     }
     t0 = time.monotonic()
-    world_params = dict(opts.world_params)
+    shared = _shared_params(opts)
     if opts.bag_root is not None:
-        world_params["recorder"] = True
+        shared["recorder"] = True  # the world and the agents wait for it
     run = run_in_process(
-        as_params(_shared_params(opts)), domain_id=domain_id,
-        agent_params=agent_params, world_params=as_params(world_params),
+        as_params(shared), domain_id=domain_id,
+        agent_params=agent_params, world_params=as_params(dict(opts.world_params)),
         recorder_params=None if opts.bag_root is None else as_params(_recorder_params(opts)),
     )
     monitor = _Monitor(domain_id, opts.scenario.experiment.episodes, opts.progress,
@@ -288,7 +289,7 @@ def _launch_in_process(opts: LaunchOptions, domain_id: int, stop: _StopRequest) 
     codes = {"world": 1 if run.world.error else 0,
              **{f"agent_{a.index}": 0 for a in run.agents}}
     if run.recorder is not None:
-        codes["recorder"] = 0
+        codes["recorder"] = 1 if run.recorder.error else 0
     return _report(opts, monitor, codes, domain_id, t0, stop.requested)
 
 

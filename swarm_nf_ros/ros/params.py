@@ -45,6 +45,8 @@ _AGENT_PARAMS: dict[str, tuple[Any, str]] = {
     "checkpoint": ("", "save the learner here after each of its episodes and on shutdown"),
     "resume_from": ("", "start from this saved learner instead of a fresh one"),
     "diagnostics": (True, "publish TD error, V and net size after every update"),
+    "recorder": (False, "a recorder records the run: subscribe to the poses (which the world "
+                 "waits on) only once the recorder is matched on this agent's topics"),
 }
 
 
@@ -69,6 +71,7 @@ class AgentSettings:
     checkpoint: str
     resume_from: str
     diagnostics: bool
+    recorder: bool
 
 
 def _declare(node: Node, params: dict[str, tuple[Any, str]]) -> dict[str, Any]:
@@ -150,4 +153,5 @@ def read_agent_settings(node: Node, index: int) -> AgentSettings:
         checkpoint=values["checkpoint"],
         resume_from=values["resume_from"],
         diagnostics=values["diagnostics"],
+        recorder=values["recorder"],
     )

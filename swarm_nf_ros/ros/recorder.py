@@ -1,7 +1,12 @@
 """``recorder``: every topic of a run, as DDS delivered it, into a rosbag2-layout MCAP bag.
 
 Subscriptions are serialized (``raw=True``): the CDR bytes are written untouched, never decoded
-and re-encoded. The bag is finalised when the world announces the end (or on SIGINT/SIGTERM).
+and re-encoded. The bag is finalised once the world has announced the end and the last messages
+are in (or on SIGINT/SIGTERM).
+
+DDS keeps what the recorder has received but not yet taken (up to :data:`RECORD_DEPTH` messages
+per topic); messages it reports lost (a recorder that fell further behind than the writers'
+history) are counted, logged and written into the bag's metadata (``swarm_nf.lost_messages``).
 """
 
 from __future__ import annotations
@@ -16,9 +21,11 @@ from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseArray, TwistStamped, Vector3Stamped
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile
+from rclpy.subscription import Subscription
 from rclpy.task import Future
 from rcl_interfaces.msg import ParameterDescriptor
 from rosgraph_msgs.msg import Clock
@@ -41,10 +48,19 @@ from swarm_nf_ros.ros.topics import (
 __all__ = ["RecorderNode", "default_bag_name", "main", "system_topics"]
 
 _GRACE_S = 0.5
+RECORD_DEPTH = 5000
 
 
 def _type_name(cls: type) -> str:
     return f"{cls.__module__.split('.')[0]}/msg/{cls.__name__}"
+
+
+def _record_qos(qos: QoSProfile) -> QoSProfile:
+    """The offered QoS, with room for the messages a recorder that fell behind has not taken."""
+    return QoSProfile(
+        history=qos.history, depth=max(qos.depth, RECORD_DEPTH),
+        reliability=qos.reliability, durability=qos.durability,
+    )
 
 
 def _spec(qos: QoSProfile) -> QosSpec:
@@ -108,27 +124,69 @@ class RecorderNode(Node):
                 "swarm_nf.world": json.dumps(to_mapping(scenario.world)),
             },
         )
+        self.lost: dict[str, int] = {}
+        """Messages DDS reported lost to the recorder, per topic (also in the bag's metadata)."""
+        self._taps: list[Subscription] = []
+        self._deferred: tuple[type, str, QoSProfile] | None = None
         for topic, cls, qos in system_topics(n):
             self.writer.add_topic(topic, _type_name(cls), _spec(qos))
-            self.create_subscription(cls, topic, partial(self._on_message, topic), qos, raw=True)
+            if topic == POSES:
+                self._deferred = (cls, topic, qos)
+            else:
+                self._taps.append(self._tap(cls, topic, qos))
         self.create_subscription(DiagnosticArray, EPISODE, self._on_event, EVENT_QOS)
         self.done: Future = Future()
         self.error: str | None = None
         self._ended_at: float | None = None
+        self._last_message_at = time.monotonic()
+        self._join_timer = self.create_timer(0.01, self._join_poses)
         self.create_timer(0.05, self._check_end)
         self.get_logger().info(f"recording {len(system_topics(n))} topics to {self.writer.folder}")
+
+    def _tap(self, cls: type, topic: str, qos: QoSProfile) -> Subscription:
+        return self.create_subscription(
+            cls, topic, partial(self._on_message, topic), _record_qos(qos), raw=True,
+            event_callbacks=SubscriptionEventCallbacks(message_lost=partial(self._on_lost, topic)),
+        )
+
+    def _on_lost(self, topic: str, status: Any) -> None:
+        """DDS reports messages this reader never got (its writer no longer held them)."""
+        self.lost[topic] = status.total_count
+        self.get_logger().warning(
+            f"lost {sum(self.lost.values())} message(s) so far ({topic}: {status.total_count}): "
+            "the recorder fell behind", throttle_duration_sec=1.0,
+        )
+
+    def _join_poses(self) -> None:
+        """Subscribe to the poses once this recorder has matched every other topic's publisher.
+
+        A world that records waits for the recorder (and for each agent) on the poses topic
+        before its first step; joining it last makes that wait cover the agents' topics too,
+        which the recorder may otherwise match only after the run has started, when their
+        writers' short history no longer holds step 0. (The agents wait likewise until their
+        writers have matched the recorder.) So the bag starts at step 0 on every topic.
+        """
+        if self._deferred is None or any(tap.get_publisher_count() < 1 for tap in self._taps):
+            return
+        self._taps.append(self._tap(*self._deferred))
+        self._deferred = None
+        self._join_timer.cancel()
 
     def _on_message(self, topic: str, data: bytes) -> None:
         if not self.done.done():
             self.writer.write(topic, data, time.time_ns())
+            self._last_message_at = time.monotonic()
 
     def _on_event(self, msg: DiagnosticArray) -> None:
         if convert.event_from_msg(msg)[1] in ("finished", "aborted") and self._ended_at is None:
             self._ended_at = time.monotonic()
 
     def _check_end(self) -> None:
-        # A moment after the last event, for messages of the last step still on their way.
-        if self._ended_at is not None and time.monotonic() - self._ended_at > _GRACE_S:
+        # Once nothing has come for a moment after the last event: the messages of the last
+        # steps may still be on their way, or waiting for a recorder that fell behind.
+        if self._ended_at is None:
+            return
+        if time.monotonic() - max(self._ended_at, self._last_message_at) > _GRACE_S:
             self.on_shutdown()
 
     def ready_to_exit(self) -> bool:
@@ -137,6 +195,11 @@ class RecorderNode(Node):
     def on_shutdown(self) -> None:
         """Finalise the bag (also on Ctrl-C and SIGTERM)."""
         if not self.done.done():
+            if self.lost:
+                self.writer.set_custom("swarm_nf.lost_messages", json.dumps(self.lost))
+                self.error = (f"{sum(self.lost.values())} message(s) lost "
+                              f"({', '.join(f'{t}: {n}' for t, n in self.lost.items())}); "
+                              "the bag holds the rest")
             self.writer.close()
             self.get_logger().info(f"closed {self.writer.folder}")
             self.done.set_result(None)

@@ -130,9 +130,18 @@ class WorldNode(Node):
             )
             if not matched:
                 missing.append(name)
-        if self.settings.recorder and ("/", "recorder") not in on_poses:
+        if self.settings.recorder and (
+            ("/", "recorder") not in on_poses or not self._publishers_matched()
+        ):
             missing.append("recorder")
         return missing
+
+    def _publishers_matched(self) -> bool:
+        """Each of the world's publishers has matched every reader the graph shows for its
+        topic (the recorder among them), so nothing of step 0 depends on a history replay."""
+        pubs = [(self._clock_pub, CLOCK), (self._poses_pub, POSES), (self._event_pub, EPISODE)]
+        pubs += [(pub, reward_topic(i)) for i, pub in enumerate(self._reward_pubs)]
+        return all(pub.get_subscription_count() >= self.count_subscribers(t) for pub, t in pubs)
 
     def agents_present(self) -> bool:
         """Any agent still has its action publisher in the graph."""

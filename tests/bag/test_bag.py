@@ -63,6 +63,18 @@ def test_a_bag_never_overwrites(tmp_path):
         BagWriter(tmp_path, "b")
 
 
+def test_info_reports_messages_the_recorder_lost(tmp_path, capsys):
+    with BagWriter(tmp_path, "lossy", {"swarm_nf.scenario": "test"}) as w:
+        w.add_topic("/clock", CLOCK, QosSpec(depth=50))
+        w.write("/clock", _clock_cdr(0), 1_000)
+        w.set_custom("swarm_nf.lost_messages", '{"/clock": 7, "/swarm/poses": 5}')
+    assert main(["bag", "info", str(tmp_path / "lossy")]) == 0
+    out = capsys.readouterr().out
+    assert "Lost messages:     12 (7 on /clock, 5 on /swarm/poses)" in out
+    assert main(["bag", "info", str(_write(tmp_path, "whole", 3))]) == 0
+    assert "Lost messages" not in capsys.readouterr().out
+
+
 def _one_error(capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("ERROR: "), err

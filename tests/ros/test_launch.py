@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.context import Context
@@ -43,9 +44,10 @@ def test_ros_runs_equal_the_headless_runner(scenario, episodes, domain_id, tmp_p
     for mode, extra in (("processes", []), ("in-process", ["--in-process"])):
         out = tmp_path / mode
         assert main(["run", *common, "--out", str(out), "--quiet", *extra,
-                     "--bag-root", str(tmp_path / "bags")]) == 0, mode
+                     "--bag-root", str(tmp_path / "bags"), "--bag-name", mode]) == 0, mode
         record = json.loads((out / "run.json").read_text())
         assert [e["steps"] for e in record["episodes"]] == headless["episode_steps"], mode
+        _assert_every_step_recorded(tmp_path / "bags" / mode)
         assert all(e["timeouts"] == 0 for e in record["episodes"])
         for i in range(len(headless["greedy_steps"])):
             ros = _learner_arrays(out / "learners" / f"agent_{i}.npz")
@@ -53,6 +55,32 @@ def test_ros_runs_equal_the_headless_runner(scenario, episodes, domain_id, tmp_p
             assert ros.keys() == ref.keys()
             for key in ref:
                 np.testing.assert_array_equal(ros[key], ref[key], err_msg=f"{mode} agent {i} {key}")
+
+
+def _assert_every_step_recorded(bag: Path) -> None:
+    """Each topic of the bag from step 0 to the end: nothing lost at start-up or later."""
+    from swarm_nf_ros.bag.commands import episodes
+    from swarm_nf_ros.bag.reader import BagReader, decoded
+
+    rows, damage = episodes(bag)
+    assert not damage
+    counts: dict[str, int] = {}
+    first: dict[str, int] = {}
+    for msg, content in decoded(BagReader(bag)):
+        counts[msg.topic] = counts.get(msg.topic, 0) + 1
+        header = getattr(content, "header", None)
+        if header is not None and msg.topic not in first:
+            first[msg.topic] = header.stamp.sec * 10**9 + header.stamp.nanosec
+    starts = len(rows)
+    assert counts["/swarm/poses"] == counts["/clock"] == sum(r.steps for r in rows) + starts
+    for i in range(len(rows[0].arrivals)):
+        moves = sum(r.arrivals[i] or r.steps for r in rows)  # one action per move
+        assert counts[f"/agent_{i}/action"] == counts[f"/agent_{i}/diagnostics"] == moves, i
+        assert counts[f"/agent_{i}/reward"] == moves + starts, i
+    # Every per-step topic begins at step 0; diagnostics with the first update, after step 1.
+    assert {t: ns for t, ns in first.items() if "diagnostics" not in t} == dict.fromkeys(
+        (t for t in first if "diagnostics" not in t), 0)
+    assert {ns for t, ns in first.items() if "diagnostics" in t} <= {0, 100_000_000}, first
 
 
 def _children(pid: int) -> list[int]:
@@ -156,3 +184,53 @@ def test_run_with_bad_input_is_one_line(capsys):
     assert main(["run", "--scenario", "nope"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "unknown scenario 'nope'" in err[0]
+
+
+def test_a_recorder_that_falls_behind_reports_what_it_lost(domain_id, tmp_path):
+    """The recorder stopped for 1.5 s mid-run: DDS drops what the writers' history no longer
+    holds; the recorder counts it per topic, the run fails naming it, and the bag holds the
+    rest with the loss in its metadata."""
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id))
+    out = tmp_path / "run"
+    launcher = subprocess.Popen(
+        [sys.executable, "-m", "swarm_nf_ros.cli", "run", "--scenario", "paper-b-individual",
+         "--episodes", "40", "--set", "world.max_steps=400", "--out", str(out), "--quiet",
+         "--bag-root", str(tmp_path / "bags"), "--bag-name", "behind"],
+        env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )
+    context, executor, node, kinds = _watch_events(domain_id)
+    try:
+        assert spin_until(executor, lambda: kinds.count("end") >= 1, 60)
+        recorder = next(
+            c for c in _children(launcher.pid)
+            if "swarm_nf_ros.ros.recorder" in Path(f"/proc/{c}/cmdline").read_text()
+        )
+        os.kill(recorder, signal.SIGSTOP)
+        try:
+            # Stopped while the run goes on: far more steps than the writers' history of 50.
+            assert spin_until(executor, lambda: kinds.count("end") >= 3, 60)
+            spin_until(executor, lambda: False, 1.5)
+        finally:
+            os.kill(recorder, signal.SIGCONT)
+        _, stderr = launcher.communicate(timeout=120)
+        node.destroy_node()
+        executor.shutdown()
+    finally:
+        if launcher.poll() is None:
+            launcher.kill()
+        rclpy.try_shutdown(context=context)
+    assert launcher.returncode == 1, stderr[-4000:]
+    assert "ERROR: recorder failed (exit 1)" in stderr
+    record = json.loads((out / "run.json").read_text())
+    assert record["end"] == "finished" and len(record["episodes"]) == 40
+    bag = tmp_path / "bags" / "behind"
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    lost = json.loads(meta["custom_data"]["swarm_nf.lost_messages"])
+    recorded = {t["topic_metadata"]["name"]: t["message_count"]
+                for t in meta["topics_with_message_count"]}
+    steps = sum(e["steps"] for e in record["episodes"])
+    # What was recorded and what DDS reported lost add up to every pose of the run.
+    assert lost["/swarm/poses"] > 50
+    assert recorded["/swarm/poses"] + lost["/swarm/poses"] == steps + len(record["episodes"])
+    log = (out / "logs" / "recorder.log").read_text()
+    assert "message(s) lost" in log
