@@ -37,7 +37,12 @@ from rclpy.context import Context  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
 
-from swarm_nf_ros.ros.runtime import make_executor, spin_until, use_fast_discovery  # noqa: E402
+from swarm_nf_ros.ros.runtime import (  # noqa: E402
+    make_executor,
+    remove_stale_shm,
+    spin_until,
+    use_fast_discovery,
+)
 from swarm_nf_ros.ros.topics import STEP_QOS  # noqa: E402
 
 HERE = Path(__file__).resolve()
@@ -237,6 +242,7 @@ def main(argv: list[str] | None = None) -> int:
     print("bag cost: 1 - median(+bag) / median(system); cost range: over the back-to-back pairs")
     print("targets: system/bare >= 0.60; bag cost <= 20%; start-up to the first step <= 3 s "
           "with 8 agent processes")
+    remove_stale_shm()  # the bare agents' segments (they end with os._exit)
     return 0
 
 

@@ -213,6 +213,8 @@ def _stop(procs: dict[str, subprocess.Popen[bytes]]) -> None:
 def _launch_processes(
     opts: LaunchOptions, env: dict[str, str], domain_id: int, stop: _StopRequest
 ) -> int:
+    from swarm_nf_ros.ros.runtime import remove_stale_shm
+
     logs = opts.out_dir / "logs"
     logs.mkdir(parents=True, exist_ok=True)
     params_file = opts.out_dir / "params.yaml"
@@ -249,6 +251,7 @@ def _launch_processes(
         _stop(procs)
         monitor.close(destroy=False)
     codes = {name: p.returncode for name, p in procs.items()}
+    remove_stale_shm()  # what the children's hard exit left in /dev/shm
     return _report(opts, monitor, codes, domain_id, t0, stop.requested)
 
 

@@ -4,6 +4,13 @@ Subscriptions are serialized (``raw=True``): the CDR bytes are written untouched
 and re-encoded. The bag is finalised once the world has announced the end and the last messages
 are in (or on SIGINT/SIGTERM).
 
+The recording subscriptions ("taps") are not handed to the executor: a timer takes whatever
+they hold every :data:`DRAIN_PERIOD_S` and writes it in order of reception, each message stamped
+with the time DDS received it. Dispatching every message as a callback of its own cost the
+lockstep rate about a third in one process (8 extra callbacks per step with 2 agents); a batch
+costs a few microseconds per message. Signals do not interrupt a batch: the node scripts stop
+on a flag, between callbacks (swarm_nf_ros.ros.runtime).
+
 DDS keeps what the recorder has received but not yet taken (up to :data:`RECORD_DEPTH` messages
 per topic); messages it reports lost (a recorder that fell further behind than the writers'
 history) are counted, logged and written into the bag's metadata (``swarm_nf.lost_messages``).
@@ -15,7 +22,7 @@ import argparse
 import json
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from functools import partial
 from typing import Any
 
@@ -49,6 +56,7 @@ __all__ = ["RecorderNode", "default_bag_name", "main", "system_topics"]
 
 _GRACE_S = 0.5
 RECORD_DEPTH = 5000
+DRAIN_PERIOD_S = 0.01
 
 
 def _type_name(cls: type) -> str:
@@ -86,6 +94,10 @@ def system_topics(n_agents: int) -> list[tuple[str, type, QoSProfile]]:
             (diagnostics_topic(i), DiagnosticArray, STEP_QOS),
         ]
     return topics
+
+
+def _drained(_msg: bytes) -> None:
+    raise AssertionError("a recorder tap was dispatched by an executor")
 
 
 def default_bag_name(scenario: str) -> str:
@@ -126,28 +138,56 @@ class RecorderNode(Node):
         )
         self.lost: dict[str, int] = {}
         """Messages DDS reported lost to the recorder, per topic (also in the bag's metadata)."""
-        self._taps: list[Subscription] = []
+        self._taps: list[tuple[str, Subscription]] = []
+        self._tap_set: set[Subscription] = set()
         self._deferred: tuple[type, str, QoSProfile] | None = None
         for topic, cls, qos in system_topics(n):
             self.writer.add_topic(topic, _type_name(cls), _spec(qos))
             if topic == POSES:
                 self._deferred = (cls, topic, qos)
             else:
-                self._taps.append(self._tap(cls, topic, qos))
+                self._tap(cls, topic, qos)
         self.create_subscription(DiagnosticArray, EPISODE, self._on_event, EVENT_QOS)
         self.done: Future = Future()
         self.error: str | None = None
         self._ended_at: float | None = None
         self._last_message_at = time.monotonic()
         self._join_timer = self.create_timer(0.01, self._join_poses)
+        self.create_timer(DRAIN_PERIOD_S, self._drain)
         self.create_timer(0.05, self._check_end)
         self.get_logger().info(f"recording {len(system_topics(n))} topics to {self.writer.folder}")
 
-    def _tap(self, cls: type, topic: str, qos: QoSProfile) -> Subscription:
-        return self.create_subscription(
-            cls, topic, partial(self._on_message, topic), _record_qos(qos), raw=True,
+    def _tap(self, cls: type, topic: str, qos: QoSProfile) -> None:
+        tap = self.create_subscription(
+            cls, topic, _drained, _record_qos(qos), raw=True,
             event_callbacks=SubscriptionEventCallbacks(message_lost=partial(self._on_lost, topic)),
         )
+        self._taps.append((topic, tap))
+        self._tap_set.add(tap)
+
+    @property
+    def subscriptions(self) -> Iterator[Subscription]:
+        """What executors dispatch: not the taps, which :meth:`_drain` empties."""
+        for sub in super().subscriptions:
+            if sub not in self._tap_set:
+                yield sub
+
+    def _drain(self) -> None:
+        """Take every message the taps hold; write them in order of reception."""
+        if self.done.done():
+            return
+        batch: list[tuple[int, int, str, bytes]] = []
+        for topic, tap in self._taps:
+            with tap.handle:
+                while (got := tap.handle.take_message(tap.msg_type, True)) is not None:
+                    data, info = got
+                    batch.append((info["received_timestamp"], len(batch), topic, data))
+        if not batch:
+            return
+        batch.sort()
+        for received, _, topic, data in batch:
+            self.writer.write(topic, data, received)
+        self._last_message_at = time.monotonic()
 
     def _on_lost(self, topic: str, status: Any) -> None:
         """DDS reports messages this reader never got (its writer no longer held them)."""
@@ -166,16 +206,11 @@ class RecorderNode(Node):
         writers' short history no longer holds step 0. (The agents wait likewise until their
         writers have matched the recorder.) So the bag starts at step 0 on every topic.
         """
-        if self._deferred is None or any(tap.get_publisher_count() < 1 for tap in self._taps):
+        if self._deferred is None or any(t.get_publisher_count() < 1 for _, t in self._taps):
             return
-        self._taps.append(self._tap(*self._deferred))
+        self._tap(*self._deferred)
         self._deferred = None
         self._join_timer.cancel()
-
-    def _on_message(self, topic: str, data: bytes) -> None:
-        if not self.done.done():
-            self.writer.write(topic, data, time.time_ns())
-            self._last_message_at = time.monotonic()
 
     def _on_event(self, msg: DiagnosticArray) -> None:
         if convert.event_from_msg(msg)[1] in ("finished", "aborted") and self._ended_at is None:
@@ -195,6 +230,7 @@ class RecorderNode(Node):
     def on_shutdown(self) -> None:
         """Finalise the bag (also on Ctrl-C and SIGTERM)."""
         if not self.done.done():
+            self._drain()
             if self.lost:
                 self.writer.set_custom("swarm_nf.lost_messages", json.dumps(self.lost))
                 self.error = (f"{sum(self.lost.values())} message(s) lost "

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import signal
 import sys
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -18,6 +19,7 @@ from rclpy.exceptions import ParameterException
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 
 from swarm_nf_ros.errors import SwarmNfError
@@ -76,12 +78,16 @@ def spin_until_done(
     future: Future,
     timeout_s: float | None = None,
     context: Context | None = None,
+    stop: Callable[[], bool] | None = None,
 ) -> bool:
-    """Spin until ``future`` completes (or ``timeout_s`` passes), letting the executor run its
-    callbacks back to back in between (no Python round trip per callback, as spin_once has)."""
+    """Spin until ``future`` completes (or ``timeout_s`` passes, or ``stop()`` holds), letting
+    the executor run its callbacks back to back in between (no Python round trip per callback,
+    as spin_once has)."""
     deadline = None if timeout_s is None else time.monotonic() + timeout_s
     context = rclpy.get_default_context() if context is None else context
     while not future.done():
+        if stop is not None and stop():
+            return False
         if not context.ok():  # shut down by a signal handler: spinning would return at once
             raise ExternalShutdownException()
         left = 0.5 if deadline is None else min(0.5, deadline - time.monotonic())
@@ -89,6 +95,47 @@ def spin_until_done(
             return False
         executor.spin_until_future_complete(future, timeout_sec=left)
     return True
+
+
+SHM_DIR = Path("/dev/shm")
+
+
+def remove_stale_shm(folder: Path = SHM_DIR, min_age_s: float = 1.0) -> int:
+    """Remove Fast DDS shared-memory files whose owner has died; returns how many.
+
+    A node process that ends with ``os._exit`` (see :func:`run_single_node`) or is killed
+    leaves its segments behind (about 0.5 MiB each, several per process, in RAM until reboot).
+    Fast DDS's own test tells a dead owner: each segment ``fastrtps_*`` has a lock file
+    ``<segment>_el`` that the owner holds an flock on while it lives. Files younger than
+    ``min_age_s`` are left alone, so a participant starting up right now is never touched.
+    """
+    import fcntl
+
+    removed = 0
+    now = time.time()
+    for lock in sorted(folder.glob("fastrtps_*_el")):
+        try:
+            if now - lock.stat().st_mtime < min_age_s:
+                continue
+            fd = os.open(lock, os.O_RDWR)
+        except OSError:
+            continue
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            os.close(fd)
+            continue  # held: its owner is alive
+        try:
+            segment = lock.with_name(lock.name[: -len("_el")])
+            for path in (segment, lock, folder / f"sem.{segment.name}_mutex"):
+                try:
+                    path.unlink()
+                    removed += 1
+                except FileNotFoundError:
+                    pass
+        finally:
+            os.close(fd)
+    return removed
 
 
 def _bad_input(label: str, exc: BaseException) -> int:
@@ -147,11 +194,34 @@ class RunnableNode(Protocol):
     def destroy_node(self) -> None: ...
 
 
+class _StopFlag:
+    """SIGINT and SIGTERM only set a flag, which the spin loop tests between short spins.
+
+    rclpy's own handlers would shut the context down and raise KeyboardInterrupt wherever the
+    main thread happens to be, in the middle of a learner update or of a bag write; with the
+    flag a node stops between callbacks, on a live context, and saves its work whole.
+    """
+
+    def __init__(self) -> None:
+        self.requested = False
+        self._previous = {
+            sig: signal.signal(sig, self._handle) for sig in (signal.SIGINT, signal.SIGTERM)
+        }
+
+    def _handle(self, _signum: int, _frame: Any) -> None:
+        self.requested = True
+
+    def restore(self) -> None:
+        for sig, handler in self._previous.items():
+            signal.signal(sig, handler)
+
+
 def _run_single_node(
     factory: Callable[[], Any], argv: Sequence[str], label: str, destroy: bool
 ) -> int:
     use_fast_discovery()
-    rclpy.init(args=list(argv))
+    rclpy.init(args=list(argv), signal_handler_options=SignalHandlerOptions.NO)
+    stop = _StopFlag()
     node: RunnableNode | None = None
     try:
         try:
@@ -161,9 +231,12 @@ def _run_single_node(
         executor = make_executor()
         executor.add_node(typing.cast(Node, node))
         try:
-            spin_until_done(executor, node.done)
+            spin_until_done(executor, node.done, stop=lambda: stop.requested)
+            if stop.requested:
+                node.on_shutdown()
+                return 130
             # e.g. the world lets the agents hear the last event before its writers go away.
-            spin_until(executor, node.ready_to_exit, LINGER_S)
+            spin_until(executor, lambda: stop.requested or node.ready_to_exit(), LINGER_S)
         except (KeyboardInterrupt, ExternalShutdownException):
             node.on_shutdown()
             return 130
@@ -172,6 +245,7 @@ def _run_single_node(
             return EXIT_FAILED
         return 0
     finally:
+        stop.restore()
         if node is not None and destroy:
             node.destroy_node()
         rclpy.try_shutdown()

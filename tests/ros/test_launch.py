@@ -19,8 +19,8 @@ from rclpy.node import Node
 
 from swarm_nf_ros.cli import main
 from swarm_nf_ros.ros.convert import event_from_msg
-from swarm_nf_ros.ros.runtime import make_executor, spin_until
-from swarm_nf_ros.ros.topics import EPISODE, EVENT_QOS
+from swarm_nf_ros.ros.runtime import make_executor, remove_stale_shm, spin_until
+from swarm_nf_ros.ros.topics import EPISODE, EVENT_QOS, STEP_QOS
 
 
 def _learner_arrays(path: Path) -> dict[str, np.ndarray]:
@@ -48,6 +48,8 @@ def test_ros_runs_equal_the_headless_runner(scenario, episodes, domain_id, tmp_p
         record = json.loads((out / "run.json").read_text())
         assert [e["steps"] for e in record["episodes"]] == headless["episode_steps"], mode
         _assert_every_step_recorded(tmp_path / "bags" / mode)
+        if mode == "processes":  # the children ended with os._exit; their segments are gone
+            assert remove_stale_shm(min_age_s=0.0) == 0
         assert all(e["timeouts"] == 0 for e in record["episodes"])
         for i in range(len(headless["greedy_steps"])):
             ros = _learner_arrays(out / "learners" / f"agent_{i}.npz")
@@ -128,16 +130,25 @@ def test_killing_an_agent_process_ends_the_run_with_a_report(domain_id, tmp_path
     assert main(["bag", "info", str(bag)]) == 0
 
 
-def _watch_events(domain_id: int):
+def _watch_events(domain_id: int, with_steps: bool = False):
+    """The episode events of a run: their kinds (and with_steps: each ended episode's steps)."""
     context = Context()
     rclpy.init(context=context, domain_id=domain_id)
     node = Node("test_watcher", context=context)
     kinds: list[str] = []
-    node.create_subscription(
-        DiagnosticArray, EPISODE, lambda m: kinds.append(event_from_msg(m)[1]), EVENT_QOS
-    )
+    steps: list[int] = []
+
+    def on_event(msg):
+        _, kind, values = event_from_msg(msg)
+        kinds.append(kind)
+        if kind == "end":
+            steps.append(int(values["steps"]))
+
+    node.create_subscription(DiagnosticArray, EPISODE, on_event, EVENT_QOS)
     executor = make_executor(context)
     executor.add_node(node)
+    if with_steps:
+        return context, executor, node, kinds, steps
     return context, executor, node, kinds
 
 
@@ -187,9 +198,9 @@ def test_run_with_bad_input_is_one_line(capsys):
 
 
 def test_a_recorder_that_falls_behind_reports_what_it_lost(domain_id, tmp_path):
-    """The recorder stopped for 1.5 s mid-run: DDS drops what the writers' history no longer
-    holds; the recorder counts it per topic, the run fails naming it, and the bag holds the
-    rest with the loss in its metadata."""
+    """The recorder stopped mid-run for longer than the writers' history covers: DDS drops what
+    that history no longer holds; the recorder counts it per topic, the run fails naming it,
+    and the bag holds the rest with the loss in its metadata."""
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id))
     out = tmp_path / "run"
     launcher = subprocess.Popen(
@@ -198,18 +209,22 @@ def test_a_recorder_that_falls_behind_reports_what_it_lost(domain_id, tmp_path):
          "--bag-root", str(tmp_path / "bags"), "--bag-name", "behind"],
         env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )
-    context, executor, node, kinds = _watch_events(domain_id)
+    context, executor, node, kinds, steps = _watch_events(domain_id, with_steps=True)
     try:
         assert spin_until(executor, lambda: kinds.count("end") >= 1, 60)
+        history = STEP_QOS.depth
         recorder = next(
             c for c in _children(launcher.pid)
             if "swarm_nf_ros.ros.recorder" in Path(f"/proc/{c}/cmdline").read_text()
         )
         os.kill(recorder, signal.SIGSTOP)
+        steps.clear()
         try:
-            # Stopped while the run goes on: far more steps than the writers' history of 50.
-            assert spin_until(executor, lambda: kinds.count("end") >= 3, 60)
-            spin_until(executor, lambda: False, 1.5)
+            # Stopped while the run goes on for far more steps than the writers' history holds:
+            # a whole episode after the one in progress, and 1.5 s at least.
+            stopped_at = time.monotonic()
+            assert spin_until(executor, lambda: len(steps) >= 2 and sum(steps[1:]) > history, 60)
+            spin_until(executor, lambda: time.monotonic() - stopped_at > 1.5, 5)
         finally:
             os.kill(recorder, signal.SIGCONT)
         _, stderr = launcher.communicate(timeout=120)
@@ -230,7 +245,7 @@ def test_a_recorder_that_falls_behind_reports_what_it_lost(domain_id, tmp_path):
                 for t in meta["topics_with_message_count"]}
     steps = sum(e["steps"] for e in record["episodes"])
     # What was recorded and what DDS reported lost add up to every pose of the run.
-    assert lost["/swarm/poses"] > 50
+    assert lost["/swarm/poses"] > history
     assert recorded["/swarm/poses"] + lost["/swarm/poses"] == steps + len(record["episodes"])
     log = (out / "logs" / "recorder.log").read_text()
     assert "message(s) lost" in log

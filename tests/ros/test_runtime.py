@@ -1,0 +1,31 @@
+"""Process plumbing of the node scripts (swarm_nf_ros.ros.runtime)."""
+
+import fcntl
+import os
+import time
+
+from swarm_nf_ros.ros.runtime import remove_stale_shm
+
+
+def _segment(folder, name, age_s):
+    for path in (folder / name, folder / f"{name}_el", folder / f"sem.{name}_mutex"):
+        path.write_bytes(b"x")
+        os.utime(path, (time.time() - age_s, time.time() - age_s))
+
+
+def test_only_segments_of_dead_owners_are_removed(tmp_path):
+    _segment(tmp_path, "fastrtps_dead", age_s=60)
+    _segment(tmp_path, "fastrtps_alive", age_s=60)
+    _segment(tmp_path, "fastrtps_port7411", age_s=60)
+    _segment(tmp_path, "fastrtps_young", age_s=0)
+    (tmp_path / "other_el").write_bytes(b"x")
+    held = os.open(tmp_path / "fastrtps_alive_el", os.O_RDWR)
+    fcntl.flock(held, fcntl.LOCK_EX)  # as a live participant holds its lock file
+    try:
+        assert remove_stale_shm(tmp_path) == 6
+    finally:
+        os.close(held)
+    assert sorted(p.name for p in tmp_path.iterdir()) == [
+        "fastrtps_alive", "fastrtps_alive_el", "fastrtps_young", "fastrtps_young_el",
+        "other_el", "sem.fastrtps_alive_mutex", "sem.fastrtps_young_mutex",
+    ]
