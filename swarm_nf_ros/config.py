@@ -51,6 +51,7 @@ SwarmRule = Literal["printed", "transition", "shaping", "new_cell"]
 Space = Literal["grid", "continuous"]
 ActionMode = Literal["discrete", "combined"]
 ActorUpdate = Literal["printed", "policy_gradient"]
+Inputs = Literal["position", "position+neighbour"]
 Segment = tuple[tuple[float, float], tuple[float, float]]
 
 
@@ -101,6 +102,12 @@ class LearnerConfig:
     """``discrete``: one of the m = 4 moves (Section 3.1). ``combined``: a move in any direction,
     the linear combination of the two dominant orthogonal directions (Eq. 7-9, Section 3.2);
     needs ``world.space: continuous``."""
+    inputs: Inputs = "position"
+    """The learner's input x: ``position`` (the paper) its own (x, y); ``position+neighbour``
+    also the offset (dx, dy) to its nearest other agent, clipped to +-``neighbour_clip``
+    (swarm_nf_ros.core.observation)."""
+    neighbour_clip: float = 3.0
+    """Half-width of the neighbour offset's range; farther neighbours are seen at the edge."""
 
     def __post_init__(self) -> None:
         for name in ("sigma", "threshold", "v_init", "w_init", "beta_v", "beta_w", "gamma"):
@@ -131,6 +138,14 @@ class LearnerConfig:
         _require(
             self.actor_update in get_args(ActorUpdate), "actor_update",
             f"must be one of {list(get_args(ActorUpdate))}", self.actor_update,
+        )
+        _require(
+            self.inputs in get_args(Inputs), "inputs",
+            f"must be one of {list(get_args(Inputs))}", self.inputs,
+        )
+        _require(
+            math.isfinite(self.neighbour_clip) and self.neighbour_clip > 0, "neighbour_clip",
+            "must be a finite number > 0", self.neighbour_clip,
         )
         _require(
             self.actions in get_args(ActionMode), "actions",

@@ -26,6 +26,7 @@ import numpy as np
 
 from swarm_nf_ros.config import ScenarioConfig, to_mapping
 from swarm_nf_ros.core.actor_critic import FuzzyActorCritic
+from swarm_nf_ros.core.observation import input_size, observe
 from swarm_nf_ros.errors import ConfigError
 from swarm_nf_ros.scenarios import get_scenario
 from swarm_nf_ros.seeding import agent_rng, run_seed
@@ -74,7 +75,7 @@ def make_run(
     env = make_world(scenario.world, scenario.rewards, scenario.learner.gamma)
     env.reset(seed=np.random.SeedSequence(seed, spawn_key=(0,)))
     learners = [
-        FuzzyActorCritic(scenario.learner, 2, agent_rng(seed, i))
+        FuzzyActorCritic(scenario.learner, input_size(scenario.learner.inputs), agent_rng(seed, i))
         for i in range(scenario.world.n_agents)
     ]
     return env, learners
@@ -91,8 +92,16 @@ def run_episode(
     obs, _ = env.reset()
     names = env.possible_agents
     index = {a: i for i, a in enumerate(names)}
+    cfg = learners[0].config
+
+    def inputs(i: int) -> tuple[float, ...]:
+        if cfg.inputs == "position":
+            return env.positions[names[i]]
+        poses = [env.positions[a] for a in names]
+        return observe(cfg.inputs, cfg.neighbour_clip, poses, i)
+
     for a in names:
-        learners[index[a]].reset(obs[a])
+        learners[index[a]].reset(inputs(index[a]))
     route = [[obs[a]] for a in names] if record_route else None
     arrivals: list[int | None] = [None] * len(names)
     rewards = [0.0] * len(names)
@@ -106,7 +115,7 @@ def run_episode(
             in_band += env.swarm_in_band
         for a, x in obs.items():
             i = index[a]
-            learners[i].update(rew[a], x, term[a])
+            learners[i].update(rew[a], inputs(i), term[a])
             rewards[i] += rew[a]
             if term[a]:
                 arrivals[i] = env.step_count

@@ -42,7 +42,7 @@ __all__ = ["FORMAT", "VERSION", "FuzzyActorCritic"]
 
 FORMAT = "swarm_nf_ros.learner"
 VERSION = 1
-_STRUCTURAL = ("sigma", "threshold", "n_actions", "actions")
+_STRUCTURAL = ("sigma", "threshold", "n_actions", "actions", "inputs", "neighbour_clip")
 _BASIS: tuple[tuple[float, float], ...] = ((0.0, 1.0), (0.0, -1.0), (-1.0, 0.0), (1.0, 0.0))
 """The four basis directions a_j of the combined moves: up, down, left, right."""
 _ORTHOGONAL = ((2, 3), (2, 3), (0, 1), (0, 1))

@@ -22,6 +22,7 @@ from rclpy.parameter import Parameter
 from rclpy.task import Future
 
 from swarm_nf_ros.core.actor_critic import FuzzyActorCritic
+from swarm_nf_ros.core.observation import input_size, observe
 from swarm_nf_ros.ros import convert
 from swarm_nf_ros.ros.params import AgentSettings, read_agent_settings
 from swarm_nf_ros.ros.topics import EPISODE, EVENT_QOS, POSES, STEP_QOS, Status, agent_name
@@ -59,7 +60,9 @@ class AgentNode(Node):
         if s.resume_from:
             self.learner = FuzzyActorCritic.load(s.resume_from, s.scenario.learner, rng)
         else:
-            self.learner = FuzzyActorCritic(s.scenario.learner, 2, rng)
+            self.learner = FuzzyActorCritic(
+                s.scenario.learner, input_size(s.scenario.learner.inputs), rng
+            )
         self.learner.learning = s.learning
         self.index = index
         self.done: Future = Future()
@@ -68,7 +71,7 @@ class AgentNode(Node):
         self._episode = 0
         self._in_episode = False
         self._rewards: deque[tuple[int, float, Status, int]] = deque()
-        self._poses: dict[int, tuple[float, float]] = {}
+        self._poses: dict[int, tuple[float, ...]] = {}
         self._done_at: float | None = None
 
         self._action_pub = self.create_publisher(TwistStamped, "action", STEP_QOS)
@@ -113,7 +116,8 @@ class AgentNode(Node):
         if self.index >= len(poses):
             self.get_logger().error(f"poses at {ns} ns hold {len(poses)} agents, I am {self.index}")
             return
-        self._poses[ns] = poses[self.index]
+        cfg = self.learner.config
+        self._poses[ns] = observe(cfg.inputs, cfg.neighbour_clip, poses, self.index)
         if len(self._poses) > _MAX_UNPAIRED_POSES:  # steps after this agent arrived
             for old in sorted(self._poses)[: len(self._poses) - _MAX_UNPAIRED_POSES]:
                 del self._poses[old]
@@ -141,7 +145,7 @@ class AgentNode(Node):
             self._handle(ns, reward, status, episode, x)
 
     def _handle(
-        self, ns: int, reward: float, status: Status, episode: int, x: tuple[float, float]
+        self, ns: int, reward: float, status: Status, episode: int, x: tuple[float, ...]
     ) -> None:
         learner = self.learner
         if status is Status.START:

@@ -165,6 +165,8 @@ def test_load_with_new_hyperparameters_but_same_structure(tmp_path):
     assert b.config.temperature == 0.05
     with pytest.raises(CheckpointError, match="sigma"):
         FuzzyActorCritic.load(path, LearnerConfig(sigma=0.5))
+    with pytest.raises(CheckpointError, match="saved with inputs='position'"):
+        FuzzyActorCritic.load(path, LearnerConfig(inputs="position+neighbour"))
 
 
 def test_load_bad_files(tmp_path):
