@@ -192,7 +192,10 @@ def _run_system(
            str(_scenario_file(n, per_episode, tmp)), "--episodes", str(episodes),
            "--out", str(out), "--quiet", *bag, *(["--in-process"] if in_process else [])]
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id))
-    subprocess.run(cmd, env=env, check=True, stdout=subprocess.DEVNULL)
+    if subprocess.run(cmd, env=env, stdout=subprocess.DEVNULL).returncode != 0:
+        kept = Path(tempfile.mkdtemp(prefix="bench_ros_failed_"))
+        shutil.copytree(out, kept / out.name)
+        raise RuntimeError(f"run failed (N = {n}, domain {domain_id}); its logs: {kept}")
     result = json.loads((out / "run.json").read_text())
     # From the first episode's start event to the finished event, as the launcher saw them.
     return {"rate": result["steps_per_s"], "startup": result["startup_s"]}
