@@ -28,22 +28,27 @@ def _learner_arrays(path: Path) -> dict[str, np.ndarray]:
         return {k: data[k] for k in data.files if k != "meta"}
 
 
-@pytest.mark.parametrize(("scenario", "episodes"),
-                         [("paper-a", 30), ("paper-b-swarm", 30), ("paper-II-swarm", 12)])
-def test_ros_runs_equal_the_headless_runner(scenario, episodes, domain_id, tmp_path, monkeypatch):
+@pytest.mark.parametrize(("scenario", "episodes", "extra"), [
+    ("paper-a", 30, []), ("paper-b-swarm", 30, []), ("paper-II-swarm", 12, []),
+    ("paper-b-swarm", 12, ["--set", "learner.inputs=position+neighbour"]),
+])
+def test_ros_runs_equal_the_headless_runner(
+    scenario, episodes, extra, domain_id, tmp_path, monkeypatch
+):
     """Same seed, same episodes: the grid and the continuous maze (real-valued poses and
-    directions through the messages), as processes and in one process."""
+    directions through the messages), and inputs built from every agent's pose, as processes
+    and in one process."""
     seed = 11
     common = ["--scenario", scenario, "--episodes", str(episodes), "--seed", str(seed),
-              "--set", "world.max_steps=300"]
+              "--set", "world.max_steps=300", *extra]
     assert main(["train", *common, "--runs", "1", "--out", str(tmp_path / "train"),
                  "--no-plots", "--quiet"]) == 0
     headless = json.loads((tmp_path / "train" / "results.json").read_text())["runs"][0]
 
     monkeypatch.setenv("ROS_DOMAIN_ID", str(domain_id))
-    for mode, extra in (("processes", []), ("in-process", ["--in-process"])):
+    for mode, flags in (("processes", []), ("in-process", ["--in-process"])):
         out = tmp_path / mode
-        assert main(["run", *common, "--out", str(out), "--quiet", *extra,
+        assert main(["run", *common, "--out", str(out), "--quiet", *flags,
                      "--bag-root", str(tmp_path / "bags"), "--bag-name", mode]) == 0, mode
         record = json.loads((out / "run.json").read_text())
         assert [e["steps"] for e in record["episodes"]] == headless["episode_steps"], mode
