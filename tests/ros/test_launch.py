@@ -97,6 +97,11 @@ def _children(pid: int) -> list[int]:
     return out
 
 
+def _child(pid: int, marker: str) -> int:
+    """The child process of ``pid`` whose command line holds ``marker`` (NUL-separated)."""
+    return next(c for c in _children(pid) if marker in Path(f"/proc/{c}/cmdline").read_text())
+
+
 def test_killing_an_agent_process_ends_the_run_with_a_report(domain_id, tmp_path):
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id))
     out = tmp_path / "run"
@@ -110,11 +115,7 @@ def test_killing_an_agent_process_ends_the_run_with_a_report(domain_id, tmp_path
     try:
         # Two episodes ended: agent_1 has saved its learner after the first.
         assert spin_until(executor, lambda: ends.count("end") >= 2, 60), "no 2 episodes in 60 s"
-        victim = next(
-            c for c in _children(launcher.pid)
-            if "--index\x001" in Path(f"/proc/{c}/cmdline").read_text()
-        )
-        os.kill(victim, signal.SIGKILL)
+        os.kill(_child(launcher.pid, "--index\x001"), signal.SIGKILL)
         stdout, stderr = launcher.communicate(timeout=60)
         node.destroy_node()
         executor.shutdown()
@@ -218,10 +219,7 @@ def test_a_recorder_that_falls_behind_reports_what_it_lost(domain_id, tmp_path):
     try:
         assert spin_until(executor, lambda: kinds.count("end") >= 1, 60)
         history = STEP_QOS.depth
-        recorder = next(
-            c for c in _children(launcher.pid)
-            if "swarm_nf_ros.ros.recorder" in Path(f"/proc/{c}/cmdline").read_text()
-        )
+        recorder = _child(launcher.pid, "swarm_nf_ros.ros.recorder")
         os.kill(recorder, signal.SIGSTOP)
         steps.clear()
         try:
