@@ -7,7 +7,10 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Iterator
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -111,18 +114,12 @@ def test_killing_an_agent_process_ends_the_run_with_a_report(domain_id, tmp_path
          "--out", str(out), "--quiet", "--bag-root", str(tmp_path / "bags")],
         env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )
-    context, executor, node, ends = _watch_events(domain_id)
-    try:
+    with _watching(domain_id, launcher) as watch:
         # Two episodes ended: agent_1 has saved its learner after the first.
-        assert spin_until(executor, lambda: ends.count("end") >= 2, 60), "no 2 episodes in 60 s"
+        assert spin_until(watch.executor, lambda: watch.kinds.count("end") >= 2, 60), \
+            "no 2 episodes in 60 s"
         os.kill(_child(launcher.pid, "--index\x001"), signal.SIGKILL)
         stdout, stderr = launcher.communicate(timeout=60)
-        node.destroy_node()
-        executor.shutdown()
-    finally:
-        if launcher.poll() is None:
-            launcher.kill()
-        rclpy.try_shutdown(context=context)
     assert launcher.returncode == 1
     assert "ERROR: world: agent_1 lost: no action for 3 steps in a row" in stderr
     assert "ERROR: agent_1 failed (killed by SIGKILL)" in stderr
@@ -136,26 +133,41 @@ def test_killing_an_agent_process_ends_the_run_with_a_report(domain_id, tmp_path
     assert main(["bag", "info", str(bag)]) == 0
 
 
-def _watch_events(domain_id: int, with_steps: bool = False):
-    """The episode events of a run: their kinds (and with_steps: each ended episode's steps)."""
+@dataclass
+class _Watch:
+    executor: Any
+    kinds: list[str] = field(default_factory=list)
+    """The kind of every episode event so far."""
+    steps: list[int] = field(default_factory=list)
+    """The steps of every episode that ended."""
+
+
+@contextlib.contextmanager
+def _watching(domain_id: int, launcher: subprocess.Popen[str]) -> Iterator[_Watch]:
+    """Follow a launched run's episode events; on leaving, tear the watcher down and kill the
+    launcher if it is still running."""
     context = Context()
     rclpy.init(context=context, domain_id=domain_id)
     node = Node("test_watcher", context=context)
-    kinds: list[str] = []
-    steps: list[int] = []
+    executor = make_executor(context)
+    watch = _Watch(executor)
 
     def on_event(msg):
         _, kind, values = event_from_msg(msg)
-        kinds.append(kind)
+        watch.kinds.append(kind)
         if kind == "end":
-            steps.append(int(values["steps"]))
+            watch.steps.append(int(values["steps"]))
 
     node.create_subscription(DiagnosticArray, EPISODE, on_event, EVENT_QOS)
-    executor = make_executor(context)
     executor.add_node(node)
-    if with_steps:
-        return context, executor, node, kinds, steps
-    return context, executor, node, kinds
+    try:
+        yield watch
+    finally:
+        node.destroy_node()
+        executor.shutdown()
+        if launcher.poll() is None:
+            launcher.kill()
+        rclpy.try_shutdown(context=context)
 
 
 def test_ctrl_c_stops_every_child_and_keeps_the_data(domain_id, tmp_path):
@@ -167,9 +179,8 @@ def test_ctrl_c_stops_every_child_and_keeps_the_data(domain_id, tmp_path):
          "--bag-root", str(tmp_path / "bags"), "--bag-name", "interrupted"],
         env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )
-    context, executor, node, kinds = _watch_events(domain_id)
-    try:
-        assert spin_until(executor, lambda: kinds.count("end") >= 2, 60)
+    with _watching(domain_id, launcher) as watch:
+        assert spin_until(watch.executor, lambda: watch.kinds.count("end") >= 2, 60)
         children = _children(launcher.pid)
         assert len(children) == 4  # recorder, world, two agents
         launcher.send_signal(signal.SIGINT)
@@ -182,12 +193,6 @@ def test_ctrl_c_stops_every_child_and_keeps_the_data(domain_id, tmp_path):
             launcher.kill()
             _, stderr = launcher.communicate(timeout=10)
             pytest.fail(f"launcher still running 60 s after SIGINT:\n{stderr[-4000:]}")
-        node.destroy_node()
-        executor.shutdown()
-    finally:
-        if launcher.poll() is None:
-            launcher.kill()
-        rclpy.try_shutdown(context=context)
     assert launcher.returncode == 130, stderr[-4000:]
     assert "interrupted; every node was stopped" in stderr
     assert not [c for c in children if Path(f"/proc/{c}").exists()]
@@ -215,28 +220,23 @@ def test_a_recorder_that_falls_behind_reports_what_it_lost(domain_id, tmp_path):
          "--bag-root", str(tmp_path / "bags"), "--bag-name", "behind"],
         env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )
-    context, executor, node, kinds, steps = _watch_events(domain_id, with_steps=True)
-    try:
-        assert spin_until(executor, lambda: kinds.count("end") >= 1, 60)
+    with _watching(domain_id, launcher) as watch:
+        assert spin_until(watch.executor, lambda: watch.kinds.count("end") >= 1, 60)
         history = STEP_QOS.depth
         recorder = _child(launcher.pid, "swarm_nf_ros.ros.recorder")
         os.kill(recorder, signal.SIGSTOP)
-        steps.clear()
+        watch.steps.clear()
         try:
             # Stopped while the run goes on for far more steps than the writers' history holds:
             # a whole episode after the one in progress, and 1.5 s at least.
             stopped_at = time.monotonic()
-            assert spin_until(executor, lambda: len(steps) >= 2 and sum(steps[1:]) > history, 60)
-            spin_until(executor, lambda: time.monotonic() - stopped_at > 1.5, 5)
+            assert spin_until(
+                watch.executor, lambda: len(watch.steps) >= 2 and sum(watch.steps[1:]) > history, 60
+            )
+            spin_until(watch.executor, lambda: time.monotonic() - stopped_at > 1.5, 5)
         finally:
             os.kill(recorder, signal.SIGCONT)
         _, stderr = launcher.communicate(timeout=120)
-        node.destroy_node()
-        executor.shutdown()
-    finally:
-        if launcher.poll() is None:
-            launcher.kill()
-        rclpy.try_shutdown(context=context)
     assert launcher.returncode == 1, stderr[-4000:]
     assert "ERROR: recorder failed (exit 1)" in stderr
     record = json.loads((out / "run.json").read_text())
