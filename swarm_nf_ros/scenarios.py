@@ -25,23 +25,25 @@ _STARTS_C4 = (*_STARTS_C3, (4.0, 4.0))
 
 _INDIVIDUAL = RewardConfig(swarm=False)
 _SWARM_PRINTED = RewardConfig(swarm=True, swarm_rule="printed")
-_SWARM = RewardConfig(swarm=True, swarm_rule="printed", r_swarm=0.3, r_a_swarm=-0.3)
-"""The swarm presets' rewards: Eq. 15 as printed (every step in band +r_swarm, out of band
-r_a-swarm), at +-0.3 rather than Table I's +-1, with :data:`SWARM_LEARNER`. See the README,
-"Swarm rewards: what the paper prints and what works"."""
+_SWARM = RewardConfig(swarm=True, swarm_rule="new_cell", r_swarm=0.3, r_a_swarm=-0.3)
+"""The swarm presets' rewards: Eq. 15's +r_swarm in band / r_a-swarm out of band, at +-0.3
+rather than Table I's +-1, paid only on a step into a cell the agent has not been in during the
+episode (``swarm_rule: new_cell``): the move that carries the formation on is rewarded, staying
+in formation on the spot is not. With :data:`SWARM_LEARNER`. See the README, "Swarm rewards:
+what the paper prints and what works"."""
 TABLE_I_PG = LearnerConfig(actor_update="policy_gradient")
 """Table I's learner with Eq. 12's step scaled by 1 - P(a_t | x_t) (``actor_update:
 policy_gradient``): an action that is already near-certain stops gaining weight, so a detour
 that gathered a large weight early can still be unlearned. paper-a, 100 runs each: the greedy
 route is the shortest (70) in 96 against 86 with Eq. 12 as printed (Fisher p = 0.024). See the
 README, "Departures from the paper"."""
-SWARM_LEARNER = LearnerConfig(gamma=0.995, v_init=100.0)
-"""Table I's learner with gamma 0.995 (at 0.9 the goal 57 steps away is worth 100 * 0.9^57 =
-0.25 from the start, less than any swarm term that shapes routes; at 0.995 it is worth 75, and a
-step of detour costs 0.5% of it) and v_init = r_goal = 100, no state valued below what it can be
-worth: staying in band pays r_swarm / (1 - gamma) = 60 at most, so with the critic starting above
-that, hovering earns negative TD errors from the first step instead of being reinforced until its
-value is reached."""
+SWARM_LEARNER = LearnerConfig(gamma=0.998, v_init=100.0)
+"""Table I's learner with gamma 0.998 and v_init = r_goal = 100. At 0.9 the goal 57 steps away
+is worth 100 * 0.9^57 = 0.25 from the start, less than any swarm term that shapes routes; at
+0.998 it is worth 89 and a step of detour costs 0.2% of it. The critic starts at the goal's
+value, an upper bound of what a state is worth without swarm terms, so wandering earns negative
+TD errors until the goal's value has come back; ``new_cell`` pays nothing for hovering, which
+is what trapped Eq. 15 as printed at this gamma."""
 
 # --- Section 3.2: the continuous square and the maze ---------------------------------------
 
@@ -100,7 +102,8 @@ def _build() -> dict[str, ScenarioConfig]:
         ScenarioConfig(
             name="paper-b-swarm",
             description=(
-                "Simulation (b) with swarm rewards: Eq. 15 at +-0.3, gamma 0.995, v_init 100."
+                "Simulation (b) with swarm rewards: Eq. 15 at +-0.3 on steps into new cells, "
+                "gamma 0.998, v_init 100."
             ),
             learner=SWARM_LEARNER,
             world=b_world,

@@ -78,10 +78,9 @@ def test_swarm_rule_defaults_and_presets():
     assert printed.world == get_scenario("paper-b-swarm").world
     for name in ("paper-b-swarm", "paper-c3", "paper-c4", "paper-d"):
         r = get_scenario(name).rewards
-        assert (r.swarm, r.swarm_rule, r.r_swarm, r.r_a_swarm) == (True, "printed", 0.3, -0.3), name
+        assert (r.swarm, r.swarm_rule, r.r_swarm, r.r_a_swarm) == (True, "new_cell", 0.3, -0.3), name
         learner = get_scenario(name).learner
-        assert (learner.gamma, learner.v_init) == (0.995, 100.0), name
-        assert learner.v_init >= r.r_swarm / (1 - learner.gamma)  # hovering is never reinforced
+        assert (learner.gamma, learner.v_init) == (0.998, 100.0), name
     ok = apply_overrides(get_scenario("paper-b-swarm"), [
         parse_override("rewards.swarm_rule=shaping"), parse_override("rewards.shaping_gamma=1"),
     ])
