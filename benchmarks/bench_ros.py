@@ -8,9 +8,12 @@ second of
   and /clock; each agent answers with an action and a diagnostics message; the world steps when
   all N actions are in), with no learning, no world rules and no message conversion,
 
-both measured in this run, and prints system / bare; then the same system run recorded to a bag
-(the recorder node), and the rate it costs. It also prints the start-up time to the first step
-of ``swarm-nf run``.
+both measured in this run, and prints system / bare; then, as processes, the same system run
+beside a "reader" (the recorder node in its own process with its MCAP writes made no-ops: it
+subscribes, takes and orders every message, so its cost is DDS delivery to one more process and
+rclpy's take, without the bag), and the same run recorded to a bag (the recorder node), with the
+rate each costs. It also prints the start-up time to the
+first step of ``swarm-nf run``.
 
     python benchmarks/bench_ros.py [--steps 3000] [--agents 1,2,4,8] [--repeat 3]
 """
@@ -149,6 +152,12 @@ def _run_bare_world(n: int, steps: int, domain_id: int, agents_in_process: bool)
             raise RuntimeError("bare run did not finish")
         return steps / (world.t_end - world.t0)
     finally:
+        # Destroy the writers before leaving: a bare world left to the garbage collector kept its
+        # transient-local poses alive in this process, and a later run in the same domain id
+        # received them (agents holding a 1-pose PoseArray stamped 299.9 s).
+        executor.shutdown()
+        for node in (world, *agents):
+            node.destroy_node()
         for p in procs:
             p.kill()
             p.wait()
@@ -168,6 +177,28 @@ def _bare_agent_main(i: int) -> None:
         os._exit(0)
 
 
+def _reader_main(config: str, bag_root: str) -> None:
+    """The recorder node with its MCAP writes replaced by no-ops: it subscribes, takes and sorts
+    every message as the recorder does, and ends with the run."""
+    from rclpy.parameter import Parameter
+
+    from swarm_nf_ros.ros.recorder import RecorderNode
+
+    use_fast_discovery()
+    context = Context()
+    rclpy.init(context=context, domain_id=int(os.environ["ROS_DOMAIN_ID"]))
+    node = RecorderNode(context=context, parameter_overrides=[
+        Parameter("config", value=config),  # type: ignore[no-untyped-call]
+        Parameter("bag_root", value=bag_root),  # type: ignore[no-untyped-call]
+    ])
+    node.writer.write = lambda *_args: None  # type: ignore[method-assign]
+    executor = make_executor(context)
+    executor.add_node(node)
+    print("ready", flush=True)
+    spin_until(executor, node.done.done, 600)
+    os._exit(0)
+
+
 def _scenario_file(n: int, steps_per_episode: int, tmp: Path) -> Path:
     starts = [[1 + 2 * i, 1] for i in range(n)]
     path = tmp / f"bench_{n}.yaml"
@@ -181,18 +212,37 @@ def _scenario_file(n: int, steps_per_episode: int, tmp: Path) -> Path:
 
 
 def _run_system(
-    n: int, steps: int, domain_id: int, in_process: bool, tmp: Path, record: bool
+    n: int, steps: int, domain_id: int, in_process: bool, tmp: Path, record: bool,
+    reader: bool = False,
 ) -> dict[str, float]:
     per_episode = 500
     episodes = max(1, steps // per_episode)
-    out = tmp / f"run_{n}_{'inproc' if in_process else 'procs'}_{'bag' if record else 'nobag'}"
+    kind = "bag" if record else "reader" if reader else "nobag"
+    out = tmp / f"run_{n}_{'inproc' if in_process else 'procs'}_{kind}"
     shutil.rmtree(out, ignore_errors=True)
     bag = ["--bag-root", str(tmp / "bags")] if record else ["--no-record"]
     cmd = [sys.executable, "-m", "swarm_nf_ros.cli", "run", "--config",
            str(_scenario_file(n, per_episode, tmp)), "--episodes", str(episodes),
            "--out", str(out), "--quiet", *bag, *(["--in-process"] if in_process else [])]
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id))
-    if subprocess.run(cmd, env=env, stdout=subprocess.DEVNULL).returncode != 0:
+    proc = None
+    if reader:
+        proc = subprocess.Popen(
+            [sys.executable, str(HERE), "--reader", str(_scenario_file(n, per_episode, tmp)),
+             str(tmp / "reader_bags")], env=env, stdout=subprocess.PIPE)
+        assert proc.stdout is not None
+        if proc.stdout.readline().strip() != b"ready":
+            raise RuntimeError("the reader did not start")
+    try:
+        code = subprocess.run(cmd, env=env, stdout=subprocess.DEVNULL).returncode
+    finally:
+        if proc is not None:
+            try:
+                proc.wait(30)  # it ends with the run
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+    if code != 0:
         kept = Path(tempfile.mkdtemp(prefix="bench_ros_failed_"))
         shutil.copytree(out, kept / out.name)
         raise RuntimeError(f"run failed (N = {n}, domain {domain_id}); its logs: {kept}")
@@ -208,40 +258,54 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--repeat", type=int, default=3,
                         help="measurements of each kind, interleaved; the medians are printed")
     parser.add_argument("--bare-agent", type=int, help=argparse.SUPPRESS)
+    parser.add_argument("--reader", nargs=2, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.bare_agent is not None:
         _bare_agent_main(args.bare_agent)
         return 0
+    if args.reader is not None:
+        _reader_main(*args.reader)
+        return 0
     use_fast_discovery()
-    base_domain = 150 + os.getpid() % 40
+    base_domain = 110 + os.getpid() % 20
     print(f"lockstep world steps/s, {args.steps} steps each, median of {args.repeat} interleaved "
           f"runs, {os.cpu_count()} cores, executor {os.environ.get('SWARM_NF_EXECUTOR', 'events')}")
-    print(f"{'N':>3} {'mode':>11} {'bare':>7} {'system':>7} {'sys/bare':>9} {'+bag':>7} "
-          f"{'bag cost':>9} {'cost range':>11} {'start-up s':>11}")
+    print(f"{'N':>3} {'mode':>11} {'bare':>7} {'system':>7} {'sys/bare':>9} {'+reader':>8} "
+          f"{'cost':>5} {'+bag':>7} {'bag cost':>9} {'cost range':>11} {'start-up s':>11}")
     with tempfile.TemporaryDirectory() as tmp_name:
         tmp = Path(tmp_name)
         k = 0
         for n in (int(x) for x in args.agents.split(",")):
             for in_process in (True, False):
-                bare, system, bagged, startup = [], [], [], []
+                bare, system, read, bagged, startup = [], [], [], [], []
                 for _ in range(args.repeat):
                     k += 1
-                    bare.append(_run_bare_world(n, args.steps, base_domain + k % 40, in_process))
+                    bare.append(_run_bare_world(n, args.steps, base_domain + k % 100, in_process))
                     k += 1
-                    run = _run_system(n, args.steps, base_domain + k % 40, in_process, tmp, False)
+                    run = _run_system(n, args.steps, base_domain + k % 100, in_process, tmp, False)
                     system.append(run["rate"])
                     startup.append(run["startup"])
+                    if not in_process:
+                        k += 1
+                        run = _run_system(n, args.steps, base_domain + k % 100, in_process, tmp,
+                                          False, reader=True)
+                        read.append(run["rate"])
                     k += 1
-                    run = _run_system(n, args.steps, base_domain + k % 40, in_process, tmp, True)
+                    run = _run_system(n, args.steps, base_domain + k % 100, in_process, tmp, True)
                     bagged.append(run["rate"])
                 costs = [1 - b / s for b, s in zip(bagged, system)]  # pairs measured back to back
                 mode = "one process" if in_process else "processes"
                 sys_rate, bag_rate = statistics.median(system), statistics.median(bagged)
+                reader = (f"{statistics.median(read):>8.0f} "
+                          f"{1 - statistics.median(read) / sys_rate:>5.0%}" if read else
+                          f"{'-':>8} {'-':>5}")
                 print(f"{n:>3} {mode:>11} {statistics.median(bare):>7.0f} {sys_rate:>7.0f} "
-                      f"{sys_rate / statistics.median(bare):>9.2f} {bag_rate:>7.0f} "
+                      f"{sys_rate / statistics.median(bare):>9.2f} {reader} {bag_rate:>7.0f} "
                       f"{1 - bag_rate / sys_rate:>8.0%} {min(costs):>5.0%}..{max(costs):<4.0%} "
                       f"{statistics.median(startup):>11.2f}", flush=True)
-    print("system: world + agents, no bag; +bag: the same run recorded by the recorder node;")
+    print("system: world + agents, no bag; +reader (processes): the same beside the recorder "
+          "node with its MCAP writes made no-ops, in its own process (cost: 1 - median(+reader) "
+          "/ median(system)); +bag: the same run recorded by the recorder node;")
     print("bag cost: 1 - median(+bag) / median(system); cost range: over the back-to-back pairs")
     print("targets: system/bare >= 0.60; bag cost <= 20%; start-up to the first step <= 3 s "
           "with 8 agent processes")
