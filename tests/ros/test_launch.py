@@ -170,15 +170,24 @@ def _watching(domain_id: int, launcher: subprocess.Popen[str]) -> Iterator[_Watc
         rclpy.try_shutdown(context=context)
 
 
-def test_ctrl_c_stops_every_child_and_keeps_the_data(domain_id, tmp_path):
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id))
+def _launch_recorded(
+    domain_id: int, tmp_path: Path, episodes: int, bag_name: str
+) -> tuple[subprocess.Popen[str], Path]:
+    """``swarm-nf run`` of paper-b-individual (trials capped at 400 steps) as processes,
+    recorded into ``tmp_path/bags/<bag_name>``; the launcher and its output folder."""
     out = tmp_path / "run"
     launcher = subprocess.Popen(
         [sys.executable, "-m", "swarm_nf_ros.cli", "run", "--scenario", "paper-b-individual",
-         "--episodes", "500", "--set", "world.max_steps=400", "--out", str(out), "--quiet",
-         "--bag-root", str(tmp_path / "bags"), "--bag-name", "interrupted"],
-        env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+         "--episodes", str(episodes), "--set", "world.max_steps=400", "--out", str(out),
+         "--quiet", "--bag-root", str(tmp_path / "bags"), "--bag-name", bag_name],
+        env=dict(os.environ, ROS_DOMAIN_ID=str(domain_id)),
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )
+    return launcher, out
+
+
+def test_ctrl_c_stops_every_child_and_keeps_the_data(domain_id, tmp_path):
+    launcher, out = _launch_recorded(domain_id, tmp_path, 500, "interrupted")
     with _watching(domain_id, launcher) as watch:
         assert spin_until(watch.executor, lambda: watch.kinds.count("end") >= 2, 60)
         children = _children(launcher.pid)
@@ -212,14 +221,7 @@ def test_a_recorder_that_falls_behind_reports_what_it_lost(domain_id, tmp_path):
     """The recorder stopped mid-run for longer than the writers' history covers: DDS drops what
     that history no longer holds; the recorder counts it per topic, the run fails naming it,
     and the bag holds the rest with the loss in its metadata."""
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id))
-    out = tmp_path / "run"
-    launcher = subprocess.Popen(
-        [sys.executable, "-m", "swarm_nf_ros.cli", "run", "--scenario", "paper-b-individual",
-         "--episodes", "40", "--set", "world.max_steps=400", "--out", str(out), "--quiet",
-         "--bag-root", str(tmp_path / "bags"), "--bag-name", "behind"],
-        env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-    )
+    launcher, out = _launch_recorded(domain_id, tmp_path, 40, "behind")
     with _watching(domain_id, launcher) as watch:
         assert spin_until(watch.executor, lambda: watch.kinds.count("end") >= 1, 60)
         history = STEP_QOS.depth
