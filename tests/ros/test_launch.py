@@ -19,11 +19,12 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.context import Context
 from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
 
 from swarm_nf_ros.cli import main
 from swarm_nf_ros.ros.convert import event_from_msg
 from swarm_nf_ros.ros.runtime import make_executor, remove_stale_shm, spin_until
-from swarm_nf_ros.ros.topics import EPISODE, EVENT_QOS, STEP_QOS
+from swarm_nf_ros.ros.topics import CLOCK, EPISODE, EVENT_QOS, STEP_QOS
 
 
 def _learner_arrays(path: Path) -> dict[str, np.ndarray]:
@@ -140,6 +141,8 @@ class _Watch:
     """The kind of every episode event so far."""
     steps: list[int] = field(default_factory=list)
     """The steps of every episode that ended."""
+    ticks: int = 0
+    """/clock messages received: one per world step."""
 
 
 @contextlib.contextmanager
@@ -158,7 +161,11 @@ def _watching(domain_id: int, launcher: subprocess.Popen[str]) -> Iterator[_Watc
         if kind == "end":
             watch.steps.append(int(values["steps"]))
 
+    def on_clock(_msg):
+        watch.ticks += 1
+
     node.create_subscription(DiagnosticArray, EPISODE, on_event, EVENT_QOS)
+    node.create_subscription(Clock, CLOCK, on_clock, STEP_QOS)
     executor.add_node(node)
     try:
         yield watch
@@ -218,26 +225,34 @@ def test_run_with_bad_input_is_one_line(capsys):
 
 
 def test_a_recorder_that_falls_behind_reports_what_it_lost(domain_id, tmp_path):
-    """The recorder stopped mid-run for longer than the writers' history covers: DDS drops what
-    that history no longer holds; the recorder counts it per topic, the run fails naming it,
+    """The recorder stopped mid-run for far more steps than the writers' history covers: DDS
+    drops what that history no longer holds; the recorder counts it per topic, the run fails naming it,
     and the bag holds the rest with the loss in its metadata."""
     launcher, out = _launch_recorded(domain_id, tmp_path, 40, "behind")
     with _watching(domain_id, launcher) as watch:
         assert spin_until(watch.executor, lambda: watch.kinds.count("end") >= 1, 60)
         history = STEP_QOS.depth
         recorder = _child(launcher.pid, "swarm_nf_ros.ros.recorder")
-        os.kill(recorder, signal.SIGSTOP)
-        watch.steps.clear()
-        try:
-            # Stopped while the run goes on for far more steps than the writers' history holds:
-            # a whole episode after the one in progress, and 1.5 s at least.
-            stopped_at = time.monotonic()
-            assert spin_until(
-                watch.executor, lambda: len(watch.steps) >= 2 and sum(watch.steps[1:]) > history, 60
-            )
-            spin_until(watch.executor, lambda: time.monotonic() - stopped_at > 1.5, 5)
-        finally:
-            os.kill(recorder, signal.SIGCONT)
+        # Stopped while the run goes on for ten times the steps the writers' history holds
+        # (the shared-memory queues hold a few hundred more), but never for as long as Fast
+        # DDS's shared-memory health check (1 s): a listener silent for longer may have its
+        # port replaced and hear nothing more. A stop during which the run made too few steps
+        # (it can pause between episodes) is tried again.
+        for _ in range(3):
+            ticks = watch.ticks
+            os.kill(recorder, signal.SIGSTOP)
+            try:
+                enough = spin_until(
+                    watch.executor, lambda: watch.ticks - ticks >= 10 * history, 0.9
+                )
+            finally:
+                os.kill(recorder, signal.SIGCONT)
+            if enough:
+                break
+            resumed_at = time.monotonic()
+            spin_until(watch.executor, lambda: time.monotonic() - resumed_at > 1.0, 2)
+        else:
+            pytest.fail(f"fewer than {10 * history} steps in 0.9 s, three times")
         _, stderr = launcher.communicate(timeout=120)
     assert launcher.returncode == 1, stderr[-4000:]
     assert "ERROR: recorder failed (exit 1)" in stderr
