@@ -234,16 +234,18 @@ def test_a_recorder_that_falls_behind_reports_what_it_lost(domain_id, tmp_path):
         history = STEP_QOS.depth
         recorder = _child(launcher.pid, "swarm_nf_ros.ros.recorder")
         # Stopped while the run goes on for ten times the steps the writers' history holds
-        # (the shared-memory queues hold a few hundred more), but never for as long as Fast
-        # DDS's shared-memory health check (1 s): a listener silent for longer may have its
-        # port replaced and hear nothing more. A stop during which the run made too few steps
-        # (it can pause between episodes) is tried again.
-        for _ in range(3):
+        # (the shared-memory queues hold some hundreds more: a 150-step stop lost nothing), and
+        # for less than Fast DDS's shared-memory health check (1 s) where the machine is fast
+        # enough: a listener silent for longer was once cut off for the rest of the run. A stop
+        # during which the run made too few steps (it can pause between episodes) is tried
+        # again; on a machine too slow for 500 steps in 0.9 s, the last stop lasts as long as
+        # they take.
+        for deadline in (0.9, 0.9, 0.9, 30.0):
             ticks = watch.ticks
             os.kill(recorder, signal.SIGSTOP)
             try:
                 enough = spin_until(
-                    watch.executor, lambda: watch.ticks - ticks >= 10 * history, 0.9
+                    watch.executor, lambda: watch.ticks - ticks >= 10 * history, deadline
                 )
             finally:
                 os.kill(recorder, signal.SIGCONT)
@@ -251,8 +253,7 @@ def test_a_recorder_that_falls_behind_reports_what_it_lost(domain_id, tmp_path):
                 break
             resumed_at = time.monotonic()
             spin_until(watch.executor, lambda: time.monotonic() - resumed_at > 1.0, 2)
-        else:
-            pytest.fail(f"fewer than {10 * history} steps in 0.9 s, three times")
+        assert enough, f"the run made only {watch.ticks - ticks} steps in 30 s"
         _, stderr = launcher.communicate(timeout=120)
     assert launcher.returncode == 1, stderr[-4000:]
     assert "ERROR: recorder failed (exit 1)" in stderr
