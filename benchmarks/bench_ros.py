@@ -12,8 +12,7 @@ both measured in this run, and prints system / bare; then, as processes, the sam
 beside a "reader" (the recorder node in its own process with its MCAP writes made no-ops: it
 subscribes, takes and orders every message, so its cost is DDS delivery to one more process and
 rclpy's take, without the bag), and the same run recorded to a bag (the recorder node), with the
-rate each costs. It also prints the start-up time to the
-first step of ``swarm-nf run``.
+rate each costs. It also prints the start-up time to the first step of ``swarm-nf run``.
 
     python benchmarks/bench_ros.py [--steps 3000] [--agents 1,2,4,8] [--repeat 3]
 """
@@ -221,15 +220,16 @@ def _run_system(
     out = tmp / f"run_{n}_{'inproc' if in_process else 'procs'}_{kind}"
     shutil.rmtree(out, ignore_errors=True)
     bag = ["--bag-root", str(tmp / "bags")] if record else ["--no-record"]
-    cmd = [sys.executable, "-m", "swarm_nf_ros.cli", "run", "--config",
-           str(_scenario_file(n, per_episode, tmp)), "--episodes", str(episodes),
+    scenario = str(_scenario_file(n, per_episode, tmp))
+    cmd = [sys.executable, "-m", "swarm_nf_ros.cli", "run", "--config", scenario,
+           "--episodes", str(episodes),
            "--out", str(out), "--quiet", *bag, *(["--in-process"] if in_process else [])]
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id))
     proc = None
     if reader:
         proc = subprocess.Popen(
-            [sys.executable, str(HERE), "--reader", str(_scenario_file(n, per_episode, tmp)),
-             str(tmp / "reader_bags")], env=env, stdout=subprocess.PIPE)
+            [sys.executable, str(HERE), "--reader", scenario, str(tmp / "reader_bags")],
+            env=env, stdout=subprocess.PIPE)
         assert proc.stdout is not None
         if proc.stdout.readline().strip() != b"ready":
             raise RuntimeError("the reader did not start")
@@ -296,11 +296,11 @@ def main(argv: list[str] | None = None) -> int:
                 costs = [1 - b / s for b, s in zip(bagged, system)]  # pairs measured back to back
                 mode = "one process" if in_process else "processes"
                 sys_rate, bag_rate = statistics.median(system), statistics.median(bagged)
-                reader = (f"{statistics.median(read):>8.0f} "
-                          f"{1 - statistics.median(read) / sys_rate:>5.0%}" if read else
-                          f"{'-':>8} {'-':>5}")
+                reader_cols = (f"{statistics.median(read):>8.0f} "
+                               f"{1 - statistics.median(read) / sys_rate:>5.0%}" if read else
+                               f"{'-':>8} {'-':>5}")
                 print(f"{n:>3} {mode:>11} {statistics.median(bare):>7.0f} {sys_rate:>7.0f} "
-                      f"{sys_rate / statistics.median(bare):>9.2f} {reader} {bag_rate:>7.0f} "
+                      f"{sys_rate / statistics.median(bare):>9.2f} {reader_cols} {bag_rate:>7.0f} "
                       f"{1 - bag_rate / sys_rate:>8.0%} {min(costs):>5.0%}..{max(costs):<4.0%} "
                       f"{statistics.median(startup):>11.2f}", flush=True)
     print("system: world + agents, no bag; +reader (processes): the same beside the recorder "

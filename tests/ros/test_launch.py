@@ -139,8 +139,6 @@ class _Watch:
     executor: Any
     kinds: list[str] = field(default_factory=list)
     """The kind of every episode event so far."""
-    steps: list[int] = field(default_factory=list)
-    """The steps of every episode that ended."""
     ticks: int = 0
     """/clock messages received: one per world step."""
 
@@ -158,8 +156,6 @@ def _watching(domain_id: int, launcher: subprocess.Popen[str]) -> Iterator[_Watc
     def on_event(msg):
         _, kind, values = event_from_msg(msg)
         watch.kinds.append(kind)
-        if kind == "end":
-            watch.steps.append(int(values["steps"]))
 
     def on_clock(_msg):
         watch.ticks += 1
@@ -226,8 +222,8 @@ def test_run_with_bad_input_is_one_line(capsys):
 
 def test_a_recorder_that_falls_behind_reports_what_it_lost(domain_id, tmp_path):
     """The recorder stopped mid-run for far more steps than the writers' history covers: DDS
-    drops what that history no longer holds; the recorder counts it per topic, the run fails naming it,
-    and the bag holds the rest with the loss in its metadata."""
+    drops what that history no longer holds; the recorder counts it per topic, the run fails
+    naming it, and the bag holds the rest with the loss in its metadata."""
     launcher, out = _launch_recorded(domain_id, tmp_path, 40, "behind")
     with _watching(domain_id, launcher) as watch:
         assert spin_until(watch.executor, lambda: watch.kinds.count("end") >= 1, 60)
