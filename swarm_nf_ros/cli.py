@@ -106,6 +106,9 @@ def cmd_train(args: argparse.Namespace) -> int:
 def cmd_run(args: argparse.Namespace) -> int:
     from swarm_nf_ros.ros.launch import LaunchOptions, launch
 
+    if args.background_recorder and (args.in_process or args.no_record):
+        raise SwarmNfError("--background-recorder needs a recorder in a process of its own "
+                           "(not with --in-process or --no-record)")
     overrides = _experiment_overrides(args)
     scenario = load_scenario(args.scenario, args.config, overrides)
     stamp = time.strftime("%Y%m%d-%H%M%S")
@@ -129,6 +132,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         world_params=world_params,
         bag_root=None if args.no_record else Path(args.bag_root),
         bag_name=args.bag_name or "",
+        background_recorder=args.background_recorder,
     )
     return launch(opts)
 
@@ -300,6 +304,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--bag-root", default="msg_bags", metavar="DIR",
                    help="folder of the bags (default msg_bags)")
     p.add_argument("--bag-name", metavar="NAME", help="bag name (default <scenario>-<time>)")
+    p.add_argument("--background-recorder", action="store_true",
+                   help="as processes: once matched, the recorder runs in SCHED_IDLE, so that "
+                   "recording costs the lockstep rate little on an otherwise idle machine; "
+                   "other work on every core makes it lose messages (counted, the run fails)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_run)
 

@@ -48,6 +48,8 @@ class LaunchOptions:
     bag_root: Path | None = Path("msg_bags")
     """Record the run into ``bag_root/bag_name``; None records nothing."""
     bag_name: str = ""
+    background_recorder: bool = False
+    """As processes: the recorder runs in SCHED_IDLE once matched (its ``background``)."""
 
 
 def _probe_domain(domain_id: int, wait_s: float) -> bool:
@@ -105,7 +107,8 @@ def _write_params_file(opts: LaunchOptions, path: Path) -> None:
     doc: dict[str, Any] = {"/**": {"ros__parameters": shared}}
     if opts.bag_root is not None:
         shared["recorder"] = True  # the world and the agents wait for it
-        doc["/recorder"] = {"ros__parameters": _recorder_params(opts)}
+        doc["/recorder"] = {"ros__parameters": {
+            **_recorder_params(opts), "background": opts.background_recorder}}
     doc["/world"] = {"ros__parameters": world}
     for i in range(opts.scenario.world.n_agents):
         agent = {"checkpoint": str((opts.out_dir / "learners" / f"agent_{i}.npz").resolve())}

@@ -14,12 +14,23 @@ on a flag, between callbacks (swarm_nf_ros.ros.runtime).
 DDS keeps what the recorder has received but not yet taken (up to :data:`RECORD_DEPTH` messages
 per topic); messages it reports lost (a recorder that fell further behind than the writers'
 history) are counted, logged and written into the bag's metadata (``swarm_nf.lost_messages``).
+
+With ``background: true`` (``swarm-nf run --background-recorder``, for a recorder in a process of
+its own) the recorder moves every thread of its process, DDS's receive threads included, into
+Linux's SCHED_IDLE class once it has matched every topic: it then runs only on a core the
+lockstep nodes leave idle, which on two otherwise idle cores cut what recording costs from about
+a quarter of the lockstep rate to a few per cent (benchmarks/bench_ros.py). It is set after
+start-up, not before: an idle-class recorder on a busy machine took more than the world's 30 s
+start timeout to subscribe. But nothing holds the run back for it: with one other busy process
+on two cores it fell behind by more than the writers' history within a second and lost
+messages (counted as above), so it is not the default.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 from collections.abc import Iterator, Sequence
@@ -57,6 +68,25 @@ __all__ = ["RecorderNode", "default_bag_name", "main", "system_topics"]
 _GRACE_S = 0.5
 RECORD_DEPTH = 5000
 DRAIN_PERIOD_S = 0.01
+
+
+def _into_background() -> str:
+    """Move every thread of this process into SCHED_IDLE (threads started later inherit it).
+
+    Returns what was done, for the log."""
+    idle = getattr(os, "SCHED_IDLE", None)
+    if idle is None or not os.path.isdir("/proc/self/task"):
+        return "background recording needs Linux's SCHED_IDLE; recording at normal priority"
+    moved = 0
+    for tid in os.listdir("/proc/self/task"):
+        try:
+            os.sched_setscheduler(int(tid), idle, os.sched_param(0))
+            moved += 1
+        except ProcessLookupError:  # a thread that ended meanwhile
+            continue
+        except OSError as exc:
+            return f"could not record in the background ({exc}); recording at normal priority"
+    return f"recording in the background (SCHED_IDLE, {moved} threads)"
 
 
 def _type_name(cls: type) -> str:
@@ -123,6 +153,11 @@ class RecorderNode(Node):
         name = self.declare_parameter(
             "bag_name", "", ParameterDescriptor(description="bag name; default <scenario>-<time>")
         ).value or default_bag_name(scenario.name)
+        self._background = bool(self.declare_parameter(
+            "background", False, ParameterDescriptor(
+                description="once every topic is matched, run this process's threads in "
+                "SCHED_IDLE (only for a recorder in a process of its own)")
+        ).value)
         n = scenario.world.n_agents
         self.writer = BagWriter(
             root, name,
@@ -211,6 +246,8 @@ class RecorderNode(Node):
         self._tap(*self._deferred)
         self._deferred = None
         self._join_timer.cancel()
+        if self._background:
+            self.get_logger().info(_into_background())
 
     def _on_event(self, msg: DiagnosticArray) -> None:
         if convert.event_from_msg(msg)[1] in ("finished", "aborted") and self._ended_at is None:

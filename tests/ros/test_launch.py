@@ -68,6 +68,26 @@ def test_ros_runs_equal_the_headless_runner(
                 np.testing.assert_array_equal(ros[key], ref[key], err_msg=f"{mode} agent {i} {key}")
 
 
+def test_a_background_recorder_records_every_step(domain_id, tmp_path, monkeypatch):
+    """``--background-recorder``: the recorder's threads go into SCHED_IDLE once it has matched
+    every topic, and on an otherwise idle machine the bag still holds every step."""
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain_id))
+    out = tmp_path / "run"
+    assert main(["run", "--scenario", "paper-b-swarm", "--episodes", "12", "--seed", "3",
+                 "--set", "world.max_steps=300", "--out", str(out), "--quiet",
+                 "--background-recorder", "--bag-root", str(tmp_path / "bags"),
+                 "--bag-name", "bg"]) == 0
+    log = (out / "logs" / "recorder.log").read_text()
+    assert "recording in the background (SCHED_IDLE" in log, log[-2000:]
+    _assert_every_step_recorded(tmp_path / "bags" / "bg")
+
+
+def test_a_background_recorder_needs_its_own_process(capsys):
+    assert main(["run", "--in-process", "--background-recorder"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--background-recorder needs a recorder in a process" in err[0]
+
+
 def _assert_every_step_recorded(bag: Path) -> None:
     """Each topic of the bag from step 0 to the end: nothing lost at start-up or later."""
     from swarm_nf_ros.bag.commands import episodes
