@@ -12,9 +12,9 @@ both measured in this run, and prints system / bare; then, as processes, the sam
 beside a "reader" (the recorder node in its own process with its MCAP writes made no-ops: it
 subscribes, takes and orders every message, so its cost is DDS delivery to one more process and
 rclpy's take, without the bag), and the same run recorded to a bag (the recorder node), with the
-rate each costs, and (processes) the run recorded by a recorder in the background
-(``--background-recorder``: SCHED_IDLE once matched). It also prints the start-up time to the
-first step of ``swarm-nf run``.
+rate each costs; as processes ``swarm-nf run`` records in the background (the recorder in
+SCHED_IDLE once matched), and "+bag fg" is the same run with ``--foreground-recorder``. It also
+prints the start-up time to the first step of ``swarm-nf run``.
 
     python benchmarks/bench_ros.py [--steps 3000] [--agents 1,2,4,8] [--repeat 3]
 """
@@ -214,11 +214,11 @@ def _scenario_file(n: int, steps_per_episode: int, tmp: Path) -> Path:
 
 def _run_system(
     n: int, steps: int, domain_id: int, in_process: bool, tmp: Path, record: bool,
-    reader: bool = False, background: bool = False,
+    reader: bool = False, foreground: bool = False,
 ) -> dict[str, float]:
     per_episode = 500
     episodes = max(1, steps // per_episode)
-    kind = ("bag_bg" if background else "bag") if record else "reader" if reader else "nobag"
+    kind = ("bag_fg" if foreground else "bag") if record else "reader" if reader else "nobag"
     out = tmp / f"run_{n}_{'inproc' if in_process else 'procs'}_{kind}"
     shutil.rmtree(out, ignore_errors=True)
     bag = ["--bag-root", str(tmp / "bags")] if record else ["--no-record"]
@@ -226,7 +226,7 @@ def _run_system(
     cmd = [sys.executable, "-m", "swarm_nf_ros.cli", "run", "--config", scenario,
            "--episodes", str(episodes),
            "--out", str(out), "--quiet", *bag, *(["--in-process"] if in_process else []),
-           *(["--background-recorder"] if background else [])]
+           *(["--foreground-recorder"] if foreground else [])]
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id))
     proc = None
     if reader:
@@ -274,14 +274,14 @@ def main(argv: list[str] | None = None) -> int:
     print(f"lockstep world steps/s, {args.steps} steps each, median of {args.repeat} interleaved "
           f"runs, {os.cpu_count()} cores, executor {os.environ.get('SWARM_NF_EXECUTOR', 'events')}")
     print(f"{'N':>3} {'mode':>11} {'bare':>7} {'system':>7} {'sys/bare':>9} {'+reader':>8} "
-          f"{'cost':>5} {'+bag':>7} {'bag cost':>9} {'cost range':>11} {'+bag bg':>7} {'cost':>5} "
+          f"{'cost':>5} {'+bag':>7} {'bag cost':>9} {'cost range':>11} {'+bag fg':>7} {'cost':>5} "
           f"{'start-up s':>11}")
     with tempfile.TemporaryDirectory() as tmp_name:
         tmp = Path(tmp_name)
         k = 0
         for n in (int(x) for x in args.agents.split(",")):
             for in_process in (True, False):
-                bare, system, read, bagged, bg, startup = [], [], [], [], [], []
+                bare, system, read, bagged, fg, startup = [], [], [], [], [], []
                 for _ in range(args.repeat):
                     k += 1
                     bare.append(_run_bare_world(n, args.steps, base_domain + k % 100, in_process))
@@ -300,26 +300,27 @@ def main(argv: list[str] | None = None) -> int:
                     if not in_process:
                         k += 1
                         run = _run_system(n, args.steps, base_domain + k % 100, in_process, tmp,
-                                          True, background=True)
-                        bg.append(run["rate"])
+                                          True, foreground=True)
+                        fg.append(run["rate"])
                 costs = [1 - b / s for b, s in zip(bagged, system)]  # pairs measured back to back
                 mode = "one process" if in_process else "processes"
                 sys_rate, bag_rate = statistics.median(system), statistics.median(bagged)
                 reader_cols = (f"{statistics.median(read):>8.0f} "
                                f"{1 - statistics.median(read) / sys_rate:>5.0%}" if read else
                                f"{'-':>8} {'-':>5}")
-                bg_cols = (f"{statistics.median(bg):>7.0f} {1 - statistics.median(bg) / sys_rate:>5.0%}"
-                           if bg else f"{'-':>7} {'-':>5}")
+                fg_cols = (f"{statistics.median(fg):>7.0f} {1 - statistics.median(fg) / sys_rate:>5.0%}"
+                           if fg else f"{'-':>7} {'-':>5}")
                 print(f"{n:>3} {mode:>11} {statistics.median(bare):>7.0f} {sys_rate:>7.0f} "
                       f"{sys_rate / statistics.median(bare):>9.2f} {reader_cols} {bag_rate:>7.0f} "
                       f"{1 - bag_rate / sys_rate:>8.0%} {min(costs):>5.0%}..{max(costs):<4.0%} "
-                      f"{bg_cols} {statistics.median(startup):>11.2f}", flush=True)
+                      f"{fg_cols} {statistics.median(startup):>11.2f}", flush=True)
     print("system: world + agents, no bag; +reader (processes): the same beside the recorder "
           "node with its MCAP writes made no-ops, in its own process (cost: 1 - median(+reader) "
           "/ median(system)); +bag: the same run recorded by the recorder node;")
     print("bag cost: 1 - median(+bag) / median(system); cost range: over the back-to-back pairs;")
-    print("+bag bg (processes): the same run with --background-recorder (the recorder in "
-          "SCHED_IDLE once matched), its cost against median(system)")
+    print("(as processes the recorder runs in SCHED_IDLE once matched, and the world waits for it "
+          "when it falls 90 steps behind); +bag fg: the same with --foreground-recorder (normal "
+          "priority), its cost against median(system)")
     print("targets: system/bare >= 0.60; bag cost <= 20%; start-up to the first step <= 3 s "
           "with 8 agent processes")
     remove_stale_shm()  # the bare agents' segments (they end with os._exit)

@@ -106,9 +106,6 @@ def cmd_train(args: argparse.Namespace) -> int:
 def cmd_run(args: argparse.Namespace) -> int:
     from swarm_nf_ros.ros.launch import LaunchOptions, launch
 
-    if args.background_recorder and (args.in_process or args.no_record):
-        raise SwarmNfError("--background-recorder needs a recorder in a process of its own "
-                           "(not with --in-process or --no-record)")
     overrides = _experiment_overrides(args)
     scenario = load_scenario(args.scenario, args.config, overrides)
     stamp = time.strftime("%Y%m%d-%H%M%S")
@@ -121,6 +118,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         world_params["mode"] = args.mode
     if args.action_timeout is not None:
         world_params["action_timeout"] = args.action_timeout
+    if args.recorder_window is not None:
+        world_params["recorder_window"] = args.recorder_window
     opts = LaunchOptions(
         scenario=scenario,
         scenario_name=None if args.config else (args.scenario or "paper-b-swarm"),
@@ -132,7 +131,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         world_params=world_params,
         bag_root=None if args.no_record else Path(args.bag_root),
         bag_name=args.bag_name or "",
-        background_recorder=args.background_recorder,
+        background_recorder=not args.foreground_recorder,
     )
     return launch(opts)
 
@@ -301,13 +300,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--action-timeout", type=float, metavar="S",
                    help="seconds before a missing action counts as stay")
     p.add_argument("--no-record", action="store_true", help="do not record a bag")
+    p.add_argument("--recorder-window", type=int, metavar="STEPS",
+                   help="steps the world may run ahead of what the recorder has written "
+                   "(default 90, below the writers' 100-step history; 0: never wait for it)")
     p.add_argument("--bag-root", default="msg_bags", metavar="DIR",
                    help="folder of the bags (default msg_bags)")
     p.add_argument("--bag-name", metavar="NAME", help="bag name (default <scenario>-<time>)")
-    p.add_argument("--background-recorder", action="store_true",
-                   help="as processes: once matched, the recorder runs in SCHED_IDLE, so that "
-                   "recording costs the lockstep rate little on an otherwise idle machine; "
-                   "other work on every core makes it lose messages (counted, the run fails)")
+    p.add_argument("--foreground-recorder", action="store_true",
+                   help="record at normal CPU priority (default, as processes: the recorder "
+                   "runs in SCHED_IDLE once it has matched every topic, and the world waits "
+                   "for it when it falls behind)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_run)
 

@@ -48,7 +48,7 @@ class LaunchOptions:
     bag_root: Path | None = Path("msg_bags")
     """Record the run into ``bag_root/bag_name``; None records nothing."""
     bag_name: str = ""
-    background_recorder: bool = False
+    background_recorder: bool = True
     """As processes: the recorder runs in SCHED_IDLE once matched (its ``background``)."""
 
 

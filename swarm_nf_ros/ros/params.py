@@ -15,6 +15,7 @@ from rclpy.parameter import Parameter
 
 from swarm_nf_ros.config import ScenarioConfig, apply_overrides, load_yaml, parse_override
 from swarm_nf_ros.errors import ConfigError
+from swarm_nf_ros.ros.topics import STEP_QOS
 from swarm_nf_ros.scenarios import get_scenario
 
 __all__ = ["AgentSettings", "WorldSettings", "read_agent_settings", "read_world_settings"]
@@ -37,6 +38,10 @@ _WORLD_PARAMS: dict[str, tuple[Any, str]] = {
     "start_timeout": (30.0, "wall seconds to wait for every agent to be matched on every topic"),
     "max_missed": (3, "consecutive missed actions after which an agent is declared lost"),
     "recorder": (False, "also wait for the recorder node before the first step"),
+    "recorder_window": (90, "steps the world may run ahead of what the recorder has written "
+                        "(below the writers' 100-step history); 0: never wait for it"),
+    "recorder_timeout": (5.0, "wall seconds the world waits on a recorder that writes nothing "
+                         "before it steps on without waiting for it again"),
 }
 _AGENT_PARAMS: dict[str, tuple[Any, str]] = {
     "learning": (True, "false freezes the learner's weights (evaluation)"),
@@ -60,6 +65,8 @@ class WorldSettings:
     start_timeout: float
     max_missed: int
     recorder: bool
+    recorder_window: int
+    recorder_timeout: float
 
 
 @dataclass(frozen=True)
@@ -118,10 +125,15 @@ def read_world_settings(node: Node) -> WorldSettings:
     scenario = _scenario(values)
     if values["mode"] not in ("lockstep", "realtime"):
         raise ConfigError(f"parameter mode: must be lockstep or realtime, got {values['mode']!r}")
-    for name in ("step_period", "rate_hz", "action_timeout", "start_timeout"):
+    for name in ("step_period", "rate_hz", "action_timeout", "start_timeout", "recorder_timeout"):
         _positive(name, values[name])
     if values["max_missed"] < 1:
         raise ConfigError(f"parameter max_missed: must be >= 1, got {values['max_missed']}")
+    if not 0 <= values["recorder_window"] < STEP_QOS.depth:
+        raise ConfigError(
+            f"parameter recorder_window: must be 0..{STEP_QOS.depth - 1} (below the writers' "
+            f"history of {STEP_QOS.depth} steps), got {values['recorder_window']}"
+        )
     return WorldSettings(
         scenario=scenario,
         mode=values["mode"],
@@ -131,6 +143,8 @@ def read_world_settings(node: Node) -> WorldSettings:
         start_timeout=values["start_timeout"],
         max_missed=values["max_missed"],
         recorder=values["recorder"],
+        recorder_window=values["recorder_window"],
+        recorder_timeout=values["recorder_timeout"],
     )
 
 

@@ -11,19 +11,25 @@ lockstep rate about a third in one process (8 extra callbacks per step with 2 ag
 costs a few microseconds per message. Signals do not interrupt a batch: the node scripts stop
 on a flag, between callbacks (swarm_nf_ros.ros.runtime).
 
+After each batch holding /clock messages the recorder publishes the last of them on
+``/recorder/progress`` (not recorded), and a lockstep world holds its steps while it would run
+more than ``recorder_window`` steps ahead of it (swarm_nf_ros.ros.world_node).
+
 DDS keeps what the recorder has received but not yet taken (up to :data:`RECORD_DEPTH` messages
 per topic); messages it reports lost (a recorder that fell further behind than the writers'
 history) are counted, logged and written into the bag's metadata (``swarm_nf.lost_messages``).
 
-With ``background: true`` (``swarm-nf run --background-recorder``, for a recorder in a process of
-its own) the recorder moves every thread of its process, DDS's receive threads included, into
-Linux's SCHED_IDLE class once it has matched every topic: it then runs only on a core the
-lockstep nodes leave idle, which on two otherwise idle cores cut what recording costs from about
-a quarter of the lockstep rate to a few per cent (benchmarks/bench_ros.py). It is set after
-start-up, not before: an idle-class recorder on a busy machine took more than the world's 30 s
-start timeout to subscribe. But nothing holds the run back for it: with one other busy process
-on two cores it fell behind by more than the writers' history within a second and lost
-messages (counted as above), so it is not the default.
+With ``background: true`` (what ``swarm-nf run`` sets for the recorder's own process, unless
+``--foreground-recorder``) the recorder moves every thread of its process, DDS's receive threads
+included, into Linux's SCHED_IDLE class once it has matched every topic: it then runs only on a
+core the lockstep nodes leave idle, which on two otherwise idle cores cut what recording costs
+from about a quarter of the lockstep rate to under a fifth (benchmarks/bench_ros.py). It is set
+after start-up, not before: an idle-class recorder on a busy machine took more than the world's
+30 s start timeout to subscribe. Such a recorder keeps up only because the world waits for it
+(the progress topic above): without that, one other busy process on two cores made it fall
+further behind than the writers' history within a second and lose messages. Where other work
+keeps every core busy, a background recorder slows the run instead (two busy loops on two
+cores: 5.6 times slower than with a recorder at normal priority).
 """
 
 from __future__ import annotations
@@ -31,12 +37,14 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import struct
 import sys
 import time
 from collections.abc import Iterator, Sequence
 from functools import partial
 from typing import Any
 
+from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseArray, TwistStamped, Vector3Stamped
 from rclpy.event_handler import SubscriptionEventCallbacks
@@ -57,6 +65,8 @@ from swarm_nf_ros.ros.topics import (
     EPISODE,
     EVENT_QOS,
     POSES,
+    PROGRESS_QOS,
+    RECORDER_PROGRESS,
     STEP_QOS,
     action_topic,
     diagnostics_topic,
@@ -126,6 +136,13 @@ def system_topics(n_agents: int) -> list[tuple[str, type, QoSProfile]]:
     return topics
 
 
+def _clock_of(cdr: bytes) -> Clock:
+    """The rosgraph_msgs/Clock in ``cdr`` (after the 4-byte encapsulation header: int32 sec,
+    uint32 nanosec, in the byte order the header's second byte names)."""
+    sec, nanosec = struct.unpack_from("<iI" if cdr[1] == 1 else ">iI", cdr, 4)
+    return Clock(clock=Time(sec=sec, nanosec=nanosec))
+
+
 def _drained(_msg: bytes) -> None:
     raise AssertionError("a recorder tap was dispatched by an executor")
 
@@ -183,6 +200,7 @@ class RecorderNode(Node):
             else:
                 self._tap(cls, topic, qos)
         self.create_subscription(DiagnosticArray, EPISODE, self._on_event, EVENT_QOS)
+        self._progress = self.create_publisher(Clock, RECORDER_PROGRESS, PROGRESS_QOS)
         self.done: Future = Future()
         self.error: str | None = None
         self._ended_at: float | None = None
@@ -220,9 +238,14 @@ class RecorderNode(Node):
         if not batch:
             return
         batch.sort()
+        clock = None
         for received, _, topic, data in batch:
             self.writer.write(topic, data, received)
+            if topic == CLOCK:
+                clock = data
         self._last_message_at = time.monotonic()
+        if clock is not None:
+            self._progress.publish(_clock_of(clock))
 
     def _on_lost(self, topic: str, status: Any) -> None:
         """DDS reports messages this reader never got (its writer no longer held them)."""

@@ -20,6 +20,8 @@ __all__ = [
     "EPISODE",
     "EVENT_QOS",
     "POSES",
+    "PROGRESS_QOS",
+    "RECORDER_PROGRESS",
     "STEP_QOS",
     "Status",
     "action_topic",
@@ -32,10 +34,11 @@ __all__ = [
 CLOCK = "/clock"
 POSES = "/swarm/poses"
 EPISODE = "/swarm/episode"
+RECORDER_PROGRESS = "/recorder/progress"
 
 STEP_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
-    depth=50,
+    depth=100,
     reliability=ReliabilityPolicy.RELIABLE,
     # A reader matched a moment late still gets the samples it missed: no lost first step.
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
@@ -49,6 +52,14 @@ EVENT_QOS = QoSProfile(
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )
 """Episode events: few, and none may be lost."""
+
+PROGRESS_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+"""The recorder's progress: only the latest matters."""
 
 
 class Status(IntEnum):

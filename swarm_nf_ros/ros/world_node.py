@@ -6,6 +6,12 @@ every topic; then, for each step t, it publishes each travelling agent's reward 
 travelling agent's action stamped t. An action missing after ``action_timeout`` counts as
 "stay"; after ``max_missed`` in a row the agent is declared lost and the run is aborted with a
 report. In ``mode: realtime`` the world steps at ``rate_hz`` with each agent's latest action.
+
+When a recorder records the run (``recorder: true``), the lockstep world also holds a step while
+it would run more than ``recorder_window`` steps ahead of the last /clock the recorder reports
+written on ``/recorder/progress``: a recorder starved of CPU then slows the run instead of
+falling further behind than the writers' history and losing messages. A recorder that reports
+nothing for ``recorder_timeout`` seconds while the world holds is no longer waited for.
 """
 
 from __future__ import annotations
@@ -33,6 +39,8 @@ from swarm_nf_ros.ros.topics import (
     EPISODE,
     EVENT_QOS,
     POSES,
+    PROGRESS_QOS,
+    RECORDER_PROGRESS,
     STEP_QOS,
     Status,
     action_topic,
@@ -105,6 +113,16 @@ class WorldNode(Node):
         self._timeouts = 0
         self._arrivals: list[int | None] = []
         self._latest: dict[str, Action] = {}
+        self._gated = s.recorder and s.recorder_window > 0 and s.mode == "lockstep"
+        """Whether steps wait for the recorder (see the module docstring)."""
+        self._recorded_t = -1
+        """The last step the recorder reports written (its /clock)."""
+        self._recorded_at = time.monotonic()
+        self._held_since: float | None = None
+        self.holds = 0
+        """Steps the world held for the recorder."""
+        if self._gated:
+            self.create_subscription(Clock, RECORDER_PROGRESS, self._on_progress, PROGRESS_QOS)
         self.create_timer(_TICK_S, self._tick)
         if s.mode == "realtime":
             self.create_timer(1.0 / s.rate_hz, self._realtime_step)
@@ -168,6 +186,16 @@ class WorldNode(Node):
         elif self._phase == "running" and self.settings.mode == "lockstep":
             if self._waiting and time.monotonic() - self._sent_at > self.settings.action_timeout:
                 self._time_out()
+            elif self._held_since is not None:
+                quiet = time.monotonic() - max(self._held_since, self._recorded_at)
+                if quiet > self.settings.recorder_timeout:
+                    self.get_logger().warning(
+                        f"the recorder reported nothing for {quiet:.1f} s: stepping on without "
+                        "waiting for it (it may lose messages)"
+                    )
+                    self._gated = False
+                    self._held_since = None
+                    self._step()
 
     # --- stepping ---------------------------------------------------------------------------
 
@@ -211,7 +239,7 @@ class WorldNode(Node):
         self._missed[index] = 0
         self._waiting.discard(name)
         if not self._waiting:
-            self._step()
+            self._advance()
 
     def _time_out(self) -> None:
         for name in sorted(self._waiting):
@@ -230,7 +258,24 @@ class WorldNode(Node):
                 )
                 return
         self._waiting.clear()
+        self._advance()
+
+    def _advance(self) -> None:
+        """Step, unless that would run too far ahead of the recorder: then hold until it
+        reports progress (:meth:`_on_progress`)."""
+        if self._gated and self._t + 1 - self._recorded_t > self.settings.recorder_window:
+            if self._held_since is None:
+                self._held_since = time.monotonic()
+                self.holds += 1
+            return
         self._step()
+
+    def _on_progress(self, msg: Clock) -> None:
+        self._recorded_t = convert.stamp_ns(msg.clock) // self.settings.step_period_ns
+        self._recorded_at = time.monotonic()
+        if self._held_since is not None and self._phase == "running":
+            self._held_since = None
+            self._advance()
 
     def _realtime_step(self) -> None:
         if self._phase == "running":
@@ -291,7 +336,8 @@ class WorldNode(Node):
     def _finish(self) -> None:
         self._phase = "done"
         self._event("finished", {"episodes": self._episode, "steps": self._t})
-        self.get_logger().info(f"finished {self._episode} episodes, {self._t} steps")
+        held = f" (held {self.holds} times for the recorder)" if self.holds else ""
+        self.get_logger().info(f"finished {self._episode} episodes, {self._t} steps{held}")
         if not self.done.done():
             self.done.set_result(None)
 

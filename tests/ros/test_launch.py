@@ -59,6 +59,8 @@ def test_ros_runs_equal_the_headless_runner(
         _assert_every_step_recorded(tmp_path / "bags" / mode)
         if mode == "processes":  # the children ended with os._exit; their segments are gone
             assert remove_stale_shm(min_age_s=0.0) == 0
+            log = (out / "logs" / "recorder.log").read_text()
+            assert "recording in the background (SCHED_IDLE" in log, log[-2000:]
         assert all(e["timeouts"] == 0 for e in record["episodes"])
         for i in range(len(headless["greedy_steps"])):
             ros = _learner_arrays(out / "learners" / f"agent_{i}.npz")
@@ -68,24 +70,18 @@ def test_ros_runs_equal_the_headless_runner(
                 np.testing.assert_array_equal(ros[key], ref[key], err_msg=f"{mode} agent {i} {key}")
 
 
-def test_a_background_recorder_records_every_step(domain_id, tmp_path, monkeypatch):
-    """``--background-recorder``: the recorder's threads go into SCHED_IDLE once it has matched
-    every topic, and on an otherwise idle machine the bag still holds every step."""
+def test_a_foreground_recorder_records_every_step(domain_id, tmp_path, monkeypatch):
+    """``--foreground-recorder``: the recorder stays at normal priority (the other runs as
+    processes record in the background) and the bag holds every step."""
     monkeypatch.setenv("ROS_DOMAIN_ID", str(domain_id))
     out = tmp_path / "run"
     assert main(["run", "--scenario", "paper-b-swarm", "--episodes", "12", "--seed", "3",
                  "--set", "world.max_steps=300", "--out", str(out), "--quiet",
-                 "--background-recorder", "--bag-root", str(tmp_path / "bags"),
-                 "--bag-name", "bg"]) == 0
+                 "--foreground-recorder", "--bag-root", str(tmp_path / "bags"),
+                 "--bag-name", "fg"]) == 0
     log = (out / "logs" / "recorder.log").read_text()
-    assert "recording in the background (SCHED_IDLE" in log, log[-2000:]
-    _assert_every_step_recorded(tmp_path / "bags" / "bg")
-
-
-def test_a_background_recorder_needs_its_own_process(capsys):
-    assert main(["run", "--in-process", "--background-recorder"]) == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "--background-recorder needs a recorder in a process" in err[0]
+    assert "background" not in log, log[-2000:]
+    _assert_every_step_recorded(tmp_path / "bags" / "fg")
 
 
 def _assert_every_step_recorded(bag: Path) -> None:
@@ -161,6 +157,8 @@ class _Watch:
     """The kind of every episode event so far."""
     ticks: int = 0
     """/clock messages received: one per world step."""
+    tick_at: float = 0.0
+    """time.monotonic() of the latest."""
 
 
 @contextlib.contextmanager
@@ -179,6 +177,7 @@ def _watching(domain_id: int, launcher: subprocess.Popen[str]) -> Iterator[_Watc
 
     def on_clock(_msg):
         watch.ticks += 1
+        watch.tick_at = time.monotonic()
 
     node.create_subscription(DiagnosticArray, EPISODE, on_event, EVENT_QOS)
     node.create_subscription(Clock, CLOCK, on_clock, STEP_QOS)
@@ -194,7 +193,7 @@ def _watching(domain_id: int, launcher: subprocess.Popen[str]) -> Iterator[_Watc
 
 
 def _launch_recorded(
-    domain_id: int, tmp_path: Path, episodes: int, bag_name: str
+    domain_id: int, tmp_path: Path, episodes: int, bag_name: str, *extra: str
 ) -> tuple[subprocess.Popen[str], Path]:
     """``swarm-nf run`` of paper-b-individual (trials capped at 400 steps) as processes,
     recorded into ``tmp_path/bags/<bag_name>``; the launcher and its output folder."""
@@ -202,7 +201,7 @@ def _launch_recorded(
     launcher = subprocess.Popen(
         [sys.executable, "-m", "swarm_nf_ros.cli", "run", "--scenario", "paper-b-individual",
          "--episodes", str(episodes), "--set", "world.max_steps=400", "--out", str(out),
-         "--quiet", "--bag-root", str(tmp_path / "bags"), "--bag-name", bag_name],
+         "--quiet", "--bag-root", str(tmp_path / "bags"), "--bag-name", bag_name, *extra],
         env=dict(os.environ, ROS_DOMAIN_ID=str(domain_id)),
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )
@@ -241,16 +240,20 @@ def test_run_with_bad_input_is_one_line(capsys):
 
 
 def test_a_recorder_that_falls_behind_reports_what_it_lost(domain_id, tmp_path):
-    """The recorder stopped mid-run for far more steps than the writers' history covers: DDS
-    drops what that history no longer holds; the recorder counts it per topic, the run fails
-    naming it, and the bag holds the rest with the loss in its metadata."""
-    launcher, out = _launch_recorded(domain_id, tmp_path, 40, "behind")
+    """With the world not waiting for it (``--recorder-window 0``; at normal priority, so that
+    it catches up once resumed), the recorder stopped
+    mid-run for far more steps than the writers' history covers: DDS drops what that history no
+    longer holds; the recorder counts it per topic, the run fails naming it, and the bag holds
+    the rest with the loss in its metadata."""
+    launcher, out = _launch_recorded(
+        domain_id, tmp_path, 40, "behind", "--recorder-window", "0", "--foreground-recorder")
     with _watching(domain_id, launcher) as watch:
         assert spin_until(watch.executor, lambda: watch.kinds.count("end") >= 1, 60)
         history = STEP_QOS.depth
         recorder = _child(launcher.pid, "swarm_nf_ros.ros.recorder")
-        # Stopped while the run goes on for ten times the steps the writers' history holds
-        # (the shared-memory queues hold some hundreds more: a 150-step stop lost nothing), and
+        # Stopped while the run goes on for five times the steps the writers' history holds
+        # (the shared-memory queues hold some more: with a 50-step history a 150-step stop
+        # lost nothing, 500-step stops did), and
         # for less than Fast DDS's shared-memory health check (1 s) where the machine is fast
         # enough: a listener silent for longer was once cut off for the rest of the run. A stop
         # during which the run made too few steps (it can pause between episodes) is tried
@@ -261,7 +264,7 @@ def test_a_recorder_that_falls_behind_reports_what_it_lost(domain_id, tmp_path):
             os.kill(recorder, signal.SIGSTOP)
             try:
                 enough = spin_until(
-                    watch.executor, lambda: watch.ticks - ticks >= 10 * history, deadline
+                    watch.executor, lambda: watch.ticks - ticks >= 5 * history, deadline
                 )
             finally:
                 os.kill(recorder, signal.SIGCONT)
@@ -286,3 +289,30 @@ def test_a_recorder_that_falls_behind_reports_what_it_lost(domain_id, tmp_path):
     assert recorded["/swarm/poses"] + lost["/swarm/poses"] == steps + len(record["episodes"])
     log = (out / "logs" / "recorder.log").read_text()
     assert "message(s) lost" in log
+
+
+def test_a_stalled_recorder_holds_the_world_and_nothing_is_lost(domain_id, tmp_path):
+    """The recorder stopped mid-run: the world holds once it is ``recorder_window`` steps
+    ahead of what the recorder reported written, and goes on when the recorder does; the bag
+    holds every step."""
+    launcher, out = _launch_recorded(domain_id, tmp_path, 12, "held")
+    with _watching(domain_id, launcher) as watch:
+        assert spin_until(watch.executor, lambda: watch.kinds.count("end") >= 1, 60)
+        recorder = _child(launcher.pid, "swarm_nf_ros.ros.recorder")
+        ticks = watch.ticks
+        os.kill(recorder, signal.SIGSTOP)
+        try:
+            # Held: no step for 0.2 s. Under Fast DDS's 1 s shared-memory health check (see
+            # the test above) on any machine that steps at all.
+            held = spin_until(
+                watch.executor, lambda: time.monotonic() - watch.tick_at > 0.2, 0.8
+            )
+            during = watch.ticks - ticks
+        finally:
+            os.kill(recorder, signal.SIGCONT)
+        _, stderr = launcher.communicate(timeout=120)
+    assert held, f"the world did not hold: {during} steps while the recorder was stopped"
+    assert during < STEP_QOS.depth
+    assert launcher.returncode == 0, stderr[-4000:]
+    assert "held" in (out / "logs" / "world.log").read_text()
+    _assert_every_step_recorded(tmp_path / "bags" / "held")

@@ -127,6 +127,8 @@ def test_bad_world_mode_refuses_to_start(domain_id):
     try:
         with pytest.raises(ConfigError, match="parameter mode"):
             WorldNode(context=context, parameter_overrides=[Parameter("mode", value="fast")])
+        with pytest.raises(ConfigError, match=r"parameter recorder_window: must be 0\.\.99"):
+            WorldNode(context=context, parameter_overrides=[Parameter("recorder_window", value=100)])
         with pytest.raises(ConfigError, match="index: must be 0..1"):
             AgentNode(5, context=context)
     finally:
