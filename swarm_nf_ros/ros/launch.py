@@ -52,6 +52,32 @@ class LaunchOptions:
     """As processes: the recorder runs in SCHED_IDLE once matched (its ``background``)."""
 
 
+BUSY_CPU = 0.4
+"""A background recorder (SCHED_IDLE) runs only on idle cores, and the world waits for it when it
+falls behind: with other work keeping both cores of this machine busy, a run took more than 11
+times as long as with the recorder at normal priority. So ``swarm-nf run`` records in the background only
+where, just before it starts, less than this fraction of the CPU is busy."""
+
+
+def cpu_busy(seconds: float) -> float | None:
+    """The fraction of all cores' time spent busy over ``seconds`` (Linux /proc/stat), or None."""
+
+    def sample() -> tuple[int, int]:
+        with open("/proc/stat") as fh:
+            v = [int(x) for x in fh.readline().split()[1:9]]
+        return v[3] + v[4], sum(v)  # idle + iowait, everything
+
+    try:
+        idle0, total0 = sample()
+        time.sleep(seconds)
+        idle1, total1 = sample()
+    except (OSError, ValueError, IndexError):
+        return None
+    if total1 <= total0:
+        return None
+    return 1.0 - (idle1 - idle0) / (total1 - total0)
+
+
 def _probe_domain(domain_id: int, wait_s: float) -> bool:
     """True if nothing else is talking on ``domain_id`` (seen from this machine)."""
     import rclpy
@@ -381,6 +407,12 @@ def launch(opts: LaunchOptions) -> int:
         f"{'in one process' if opts.in_process else 'as processes'}, {exp.episodes} episodes, "
         f"seed {exp.seed}, ROS_DOMAIN_ID={domain_id}"
     )
+    if opts.bag_root is not None and not opts.in_process and opts.background_recorder:
+        busy = cpu_busy(0.25)
+        if busy is not None and busy >= BUSY_CPU:
+            print(f"the CPU is busy ({busy:.0%} of {os.cpu_count()} cores): the recorder runs "
+                  "at normal priority")
+            opts = dataclasses.replace(opts, background_recorder=False)
     stop = _StopRequest()
     # Ctrl-C must work even where SIGINT was inherited as ignored (a shell's background job, a
     # CI runner): a handled signal is also reset to the default in the children at exec.

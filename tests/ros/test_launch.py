@@ -22,6 +22,7 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
 from swarm_nf_ros.cli import main
+from swarm_nf_ros.ros import launch as launch_module
 from swarm_nf_ros.ros.convert import event_from_msg
 from swarm_nf_ros.ros.runtime import make_executor, remove_stale_shm, spin_until
 from swarm_nf_ros.ros.topics import CLOCK, EPISODE, EVENT_QOS, STEP_QOS
@@ -37,7 +38,7 @@ def _learner_arrays(path: Path) -> dict[str, np.ndarray]:
     ("paper-b-swarm", 12, ["--set", "learner.inputs=position+neighbour"]),
 ])
 def test_ros_runs_equal_the_headless_runner(
-    scenario, episodes, extra, domain_id, tmp_path, monkeypatch
+    scenario, episodes, extra, domain_id, tmp_path, monkeypatch, capsys
 ):
     """Same seed, same episodes: the grid and the continuous maze (real-valued poses and
     directions through the messages), and inputs built from every agent's pose, as processes
@@ -60,7 +61,8 @@ def test_ros_runs_equal_the_headless_runner(
         if mode == "processes":  # the children ended with os._exit; their segments are gone
             assert remove_stale_shm(min_age_s=0.0) == 0
             log = (out / "logs" / "recorder.log").read_text()
-            assert "recording in the background (SCHED_IDLE" in log, log[-2000:]
+            busy = "the CPU is busy" in capsys.readouterr().out  # then at normal priority
+            assert busy or "recording in the background (SCHED_IDLE" in log, log[-2000:]
         assert all(e["timeouts"] == 0 for e in record["episodes"])
         for i in range(len(headless["greedy_steps"])):
             ros = _learner_arrays(out / "learners" / f"agent_{i}.npz")
@@ -70,18 +72,29 @@ def test_ros_runs_equal_the_headless_runner(
                 np.testing.assert_array_equal(ros[key], ref[key], err_msg=f"{mode} agent {i} {key}")
 
 
-def test_a_foreground_recorder_records_every_step(domain_id, tmp_path, monkeypatch):
-    """``--foreground-recorder``: the recorder stays at normal priority (the other runs as
-    processes record in the background) and the bag holds every step."""
+@pytest.mark.parametrize("why", ["flag", "busy CPU"])
+def test_a_foreground_recorder_records_every_step(why, domain_id, tmp_path, monkeypatch, capsys):
+    """``--foreground-recorder``, or a CPU already busy when the run starts: the recorder stays
+    at normal priority (elsewhere, as processes, it records in the background) and the bag
+    holds every step."""
     monkeypatch.setenv("ROS_DOMAIN_ID", str(domain_id))
+    flags = ["--foreground-recorder"] if why == "flag" else []
+    if why == "busy CPU":
+        monkeypatch.setattr(launch_module, "cpu_busy", lambda _seconds: 0.97)
     out = tmp_path / "run"
     assert main(["run", "--scenario", "paper-b-swarm", "--episodes", "12", "--seed", "3",
-                 "--set", "world.max_steps=300", "--out", str(out), "--quiet",
-                 "--foreground-recorder", "--bag-root", str(tmp_path / "bags"),
-                 "--bag-name", "fg"]) == 0
+                 "--set", "world.max_steps=300", "--out", str(out), "--quiet", *flags,
+                 "--bag-root", str(tmp_path / "bags"), "--bag-name", "fg"]) == 0
+    printed = capsys.readouterr().out
+    assert ("the CPU is busy (97% of" in printed) == (why == "busy CPU"), printed
     log = (out / "logs" / "recorder.log").read_text()
     assert "background" not in log, log[-2000:]
     _assert_every_step_recorded(tmp_path / "bags" / "fg")
+
+
+def test_cpu_busy_is_a_fraction_of_the_machine():
+    busy = launch_module.cpu_busy(0.05)
+    assert busy is not None and 0.0 <= busy <= 1.0
 
 
 def _assert_every_step_recorded(bag: Path) -> None:
