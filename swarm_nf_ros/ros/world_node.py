@@ -260,22 +260,27 @@ class WorldNode(Node):
         self._waiting.clear()
         self._advance()
 
+    def _ahead_of_recorder(self) -> bool:
+        """The next step would be more than ``recorder_window`` steps past the recorder's."""
+        return self._gated and self._t + 1 - self._recorded_t > self.settings.recorder_window
+
     def _advance(self) -> None:
         """Step, unless that would run too far ahead of the recorder: then hold until it
         reports progress (:meth:`_on_progress`)."""
-        if self._gated and self._t + 1 - self._recorded_t > self.settings.recorder_window:
-            if self._held_since is None:
-                self._held_since = time.monotonic()
-                self.holds += 1
+        if self._ahead_of_recorder():
+            self._held_since = time.monotonic()
+            self.holds += 1
             return
         self._step()
 
     def _on_progress(self, msg: Clock) -> None:
         self._recorded_t = convert.stamp_ns(msg.clock) // self.settings.step_period_ns
         self._recorded_at = time.monotonic()
-        if self._held_since is not None and self._phase == "running":
+        if self._held_since is not None and self._phase == "running" and (
+            not self._ahead_of_recorder()
+        ):
             self._held_since = None
-            self._advance()
+            self._step()
 
     def _realtime_step(self) -> None:
         if self._phase == "running":
