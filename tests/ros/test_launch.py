@@ -25,7 +25,15 @@ from swarm_nf_ros.cli import main
 from swarm_nf_ros.ros import launch as launch_module
 from swarm_nf_ros.ros.convert import event_from_msg
 from swarm_nf_ros.ros.runtime import make_executor, remove_stale_shm, spin_until
-from swarm_nf_ros.ros.topics import CLOCK, EPISODE, EVENT_QOS, STEP_QOS
+from swarm_nf_ros.ros.convert import stamp_ns
+from swarm_nf_ros.ros.topics import (
+    CLOCK,
+    EPISODE,
+    EVENT_QOS,
+    PROGRESS_QOS,
+    RECORDER_PROGRESS,
+    STEP_QOS,
+)
 
 
 def _learner_arrays(path: Path) -> dict[str, np.ndarray]:
@@ -172,6 +180,10 @@ class _Watch:
     """/clock messages received: one per world step."""
     tick_at: float = 0.0
     """time.monotonic() of the latest."""
+    step: int = -1
+    """The step of the latest /clock (sim time / the default 0.1 s step period)."""
+    recorded: int = -1
+    """The step of the latest /clock the recorder reported written (/recorder/progress)."""
 
 
 @contextlib.contextmanager
@@ -188,12 +200,17 @@ def _watching(domain_id: int, launcher: subprocess.Popen[str]) -> Iterator[_Watc
         _, kind, values = event_from_msg(msg)
         watch.kinds.append(kind)
 
-    def on_clock(_msg):
+    def on_clock(msg):
         watch.ticks += 1
         watch.tick_at = time.monotonic()
+        watch.step = stamp_ns(msg.clock) // 100_000_000
+
+    def on_progress(msg):
+        watch.recorded = stamp_ns(msg.clock) // 100_000_000
 
     node.create_subscription(DiagnosticArray, EPISODE, on_event, EVENT_QOS)
     node.create_subscription(Clock, CLOCK, on_clock, STEP_QOS)
+    node.create_subscription(Clock, RECORDER_PROGRESS, on_progress, PROGRESS_QOS)
     executor.add_node(node)
     try:
         yield watch
@@ -305,27 +322,30 @@ def test_a_recorder_that_falls_behind_reports_what_it_lost(domain_id, tmp_path):
 
 
 def test_a_stalled_recorder_holds_the_world_and_nothing_is_lost(domain_id, tmp_path):
-    """The recorder stopped mid-run: the world holds once it is ``recorder_window`` steps
-    ahead of what the recorder reported written, and goes on when the recorder does; the bag
+    """The recorder stopped mid-run: the world never runs more than ``recorder_window`` steps
+    past what the recorder last reported written, and goes on when the recorder does; the bag
     holds every step."""
+    window = 90  # the world's default recorder_window
     launcher, out = _launch_recorded(domain_id, tmp_path, 12, "held")
     with _watching(domain_id, launcher) as watch:
         assert spin_until(watch.executor, lambda: watch.kinds.count("end") >= 1, 60)
+        assert spin_until(watch.executor, lambda: watch.recorded >= 0, 10)
         recorder = _child(launcher.pid, "swarm_nf_ros.ros.recorder")
         ticks = watch.ticks
         os.kill(recorder, signal.SIGSTOP)
         try:
-            # Held: no step for 0.2 s. Under Fast DDS's 1 s shared-memory health check (see
-            # the test above) on any machine that steps at all.
-            held = spin_until(
-                watch.executor, lambda: time.monotonic() - watch.tick_at > 0.2, 0.8
+            # Stopped: no step for 0.3 s (the world holds; with the shared-memory queue of a
+            # stopped reader full, Fast DDS can also stall the writers a while). Under Fast
+            # DDS's 1 s shared-memory health check (see the test above).
+            stopped = spin_until(
+                watch.executor, lambda: time.monotonic() - watch.tick_at > 0.3, 0.85
             )
-            during = watch.ticks - ticks
+            during, last_step, recorded = watch.ticks - ticks, watch.step, watch.recorded
         finally:
             os.kill(recorder, signal.SIGCONT)
         _, stderr = launcher.communicate(timeout=120)
-    assert held, f"the world did not hold: {during} steps while the recorder was stopped"
-    assert during < STEP_QOS.depth
+    assert stopped, f"the world did not stop: {during} steps while the recorder was stopped"
+    # +1: an episode's start takes a step of sim time of its own.
+    assert last_step <= recorded + window + 1, (last_step, recorded, during)
     assert launcher.returncode == 0, stderr[-4000:]
-    assert "held" in (out / "logs" / "world.log").read_text()
     _assert_every_step_recorded(tmp_path / "bags" / "held")
