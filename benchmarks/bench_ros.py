@@ -308,8 +308,9 @@ def main(argv: list[str] | None = None) -> int:
                 reader_cols = (f"{statistics.median(read):>8.0f} "
                                f"{1 - statistics.median(read) / sys_rate:>5.0%}" if read else
                                f"{'-':>8} {'-':>5}")
-                fg_cols = (f"{statistics.median(fg):>7.0f} {1 - statistics.median(fg) / sys_rate:>5.0%}"
-                           if fg else f"{'-':>7} {'-':>5}")
+                fg_rate = statistics.median(fg) if fg else None
+                fg_cols = (f"{fg_rate:>7.0f} {1 - fg_rate / sys_rate:>5.0%}"
+                           if fg_rate is not None else f"{'-':>7} {'-':>5}")
                 print(f"{n:>3} {mode:>11} {statistics.median(bare):>7.0f} {sys_rate:>7.0f} "
                       f"{sys_rate / statistics.median(bare):>9.2f} {reader_cols} {bag_rate:>7.0f} "
                       f"{1 - bag_rate / sys_rate:>8.0%} {min(costs):>5.0%}..{max(costs):<4.0%} "

@@ -55,8 +55,8 @@ class LaunchOptions:
 BUSY_CPU = 0.4
 """A background recorder (SCHED_IDLE) runs only on idle cores, and the world waits for it when it
 falls behind: with other work keeping both cores of this machine busy, a run took more than 11
-times as long as with the recorder at normal priority. So ``swarm-nf run`` records in the background only
-where, just before it starts, less than this fraction of the CPU is busy."""
+times as long as with the recorder at normal priority. So ``swarm-nf run`` records in the
+background only where, just before it starts, less than this fraction of the CPU is busy."""
 
 
 def cpu_busy(seconds: float) -> float | None:

@@ -23,13 +23,14 @@ With ``background: true`` (what ``swarm-nf run`` sets for the recorder's own pro
 ``--foreground-recorder``) the recorder moves every thread of its process, DDS's receive threads
 included, into Linux's SCHED_IDLE class once it has matched every topic: it then runs only on a
 core the lockstep nodes leave idle, which on two otherwise idle cores cut what recording costs
-from about a quarter of the lockstep rate to under a fifth (benchmarks/bench_ros.py). It is set
-after start-up, not before: an idle-class recorder on a busy machine took more than the world's
-30 s start timeout to subscribe. Such a recorder keeps up only because the world waits for it
-(the progress topic above): without that, one other busy process on two cores made it fall
-further behind than the writers' history within a second and lose messages. Where other work
-keeps every core busy, a background recorder slows the run instead (two busy loops on two
-cores: 5.6 times slower than with a recorder at normal priority).
+with two to eight agent processes from 15-26% of the lockstep rate to 3-5%
+(benchmarks/bench_ros.py). It is set after start-up, not before: an idle-class recorder on a
+busy machine took more than the world's 30 s start timeout to subscribe. Such a recorder keeps
+up only because the world waits for it (the progress topic above): without that, one other busy
+process on two cores made it fall further behind than the writers' history within a second and
+lose messages. Where other work keeps every core busy, a background recorder slows the run
+instead (two busy loops on two cores: 11 times slower than at normal priority), which is why
+``swarm-nf run`` asks for it only on a CPU that is mostly idle (swarm_nf_ros.ros.launch).
 """
 
 from __future__ import annotations
