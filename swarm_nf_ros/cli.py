@@ -99,7 +99,13 @@ def cmd_train(args: argparse.Namespace) -> int:
         f"capped episodes: {summary['capped_episodes']}"
     )
     if summary["mean_greedy_in_band"] is not None:
-        print(f"greedy in-band fraction (mean over runs): {summary['mean_greedy_in_band']}")
+        print(
+            f"greedy in-band fraction (mean over runs): {summary['mean_greedy_in_band']}; "
+            f"per agent: {summary['mean_greedy_agent_in_band']}; first in band at step "
+            f"{summary['median_greedy_meet_step']} (median; never in "
+            f"{summary['runs_greedy_never_met']} run(s)), in band from then on: "
+            f"{summary['mean_greedy_in_band_after_meeting']}"
+        )
     return 0
 
 

@@ -62,10 +62,32 @@ class EpisodeResult:
     """Per agent, the sum of its rewards."""
     route: list[list[Position]] | None = None
     """Per agent, its positions from the start to its last step (when recorded)."""
+    meet_step: int | None = None
+    """The first step after which every travelling agent's nearest neighbour was in band."""
+    together_after_meeting: int = 0
+    """Steps with two or more agents travelling, from ``meet_step`` on."""
+    in_band_after_steps: int = 0
+    """Of those, the steps in band (as ``in_band_steps``)."""
+    agent_steps: int = 0
+    """Steps of travelling agents summed over agents, on steps with two or more travelling."""
+    agent_in_band_steps: int = 0
+    """Of those, the agent-steps after which that agent's nearest neighbour was in band."""
 
     @property
     def in_band_fraction(self) -> float | None:
         return self.in_band_steps / self.together_steps if self.together_steps else None
+
+    @property
+    def in_band_after_meeting(self) -> float | None:
+        """Of the steps from the first in-band step on, the fraction in band."""
+        if self.meet_step is None or not self.together_after_meeting:
+            return None
+        return self.in_band_after_steps / self.together_after_meeting
+
+    @property
+    def agent_in_band_fraction(self) -> float | None:
+        """The fraction of agent-steps with the agent's own nearest neighbour in band."""
+        return self.agent_in_band_steps / self.agent_steps if self.agent_steps else None
 
 
 def make_run(
@@ -106,13 +128,22 @@ def run_episode(
     arrivals: list[int | None] = [None] * len(names)
     rewards = [0.0] * len(names)
     together = in_band = 0
+    meet_step: int | None = None
+    after = in_band_after = agent_steps = agent_in_band = 0
     while env.agents:
         travelling = env.agents
         actions: dict[str, Action] = {a: learners[index[a]].act(greedy) for a in travelling}
-        obs, rew, term, _trunc, _info = env.step(actions)
+        obs, rew, term, _trunc, info = env.step(actions)
         if len(travelling) > 1:
             together += 1
             in_band += env.swarm_in_band
+            if meet_step is None and env.swarm_in_band:
+                meet_step = env.step_count
+            if meet_step is not None:
+                after += 1
+                in_band_after += env.swarm_in_band
+            agent_steps += len(travelling)
+            agent_in_band += sum(bool(info[a].in_band) for a in travelling)
         for a, x in obs.items():
             i = index[a]
             learners[i].update(rew[a], inputs(i), term[a])
@@ -122,7 +153,11 @@ def run_episode(
             if route is not None:
                 route[i].append(x)
     capped = any(t is None for t in arrivals)
-    return EpisodeResult(env.step_count, capped, arrivals, together, in_band, rewards, route)
+    return EpisodeResult(
+        env.step_count, capped, arrivals, together, in_band, rewards, route,
+        meet_step=meet_step, together_after_meeting=after, in_band_after_steps=in_band_after,
+        agent_steps=agent_steps, agent_in_band_steps=agent_in_band,
+    )
 
 
 def learner_path(root: Path, run_index: int, agent_index: int) -> Path:
@@ -221,6 +256,9 @@ def train_run(
             "episode_in_band": in_band,
             "greedy_steps": greedy.arrivals,
             "greedy_in_band": greedy.in_band_fraction,
+            "greedy_meet_step": greedy.meet_step,
+            "greedy_in_band_after_meeting": greedy.in_band_after_meeting,
+            "greedy_agent_in_band": greedy.agent_in_band_fraction,
             "greedy_route": greedy.route,
             "fuzzy": [
                 {"mfs": lr.net.mf_counts, "rules": lr.net.n_rules} for lr in learners
@@ -243,6 +281,12 @@ def summarize(scenario: ScenarioConfig, runs: Sequence[dict[str, Any]]) -> dict[
     ).shortest_steps()
     last_arrivals = [_last_arrival(r["greedy_steps"]) for r in runs]
     fractions = [r["greedy_in_band"] for r in runs if r["greedy_in_band"] is not None]
+    after = [r["greedy_in_band_after_meeting"] for r in runs
+             if r.get("greedy_in_band_after_meeting") is not None]
+    per_agent = [r["greedy_agent_in_band"] for r in runs
+                 if r.get("greedy_agent_in_band") is not None]
+    together = [r for r in runs if r["greedy_in_band"] is not None]
+    meets = [r["greedy_meet_step"] for r in together if r.get("greedy_meet_step") is not None]
     return {
         "mean_episode_steps": [round(float(m), 3) for m in mean],
         "first_episode_mean_below_100": int(below[0]) + 1 if below.size else None,
@@ -252,7 +296,15 @@ def summarize(scenario: ScenarioConfig, runs: Sequence[dict[str, Any]]) -> dict[
         "runs_greedy_arrived": sum(a is not None for a in last_arrivals),
         "capped_episodes": sum(r["capped"] for r in runs),
         "mean_greedy_in_band": round(statistics.fmean(fractions), 4) if fractions else None,
+        "mean_greedy_agent_in_band": _mean(per_agent),
+        "median_greedy_meet_step": statistics.median(meets) if meets else None,
+        "runs_greedy_never_met": len(together) - len(meets),
+        "mean_greedy_in_band_after_meeting": _mean(after),
     }
+
+
+def _mean(values: Sequence[float]) -> float | None:
+    return round(statistics.fmean(values), 4) if values else None
 
 
 def _last_arrival(arrivals: Sequence[int | None]) -> int | None:

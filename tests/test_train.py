@@ -1,4 +1,5 @@
 import json
+import math
 
 import pytest
 
@@ -135,3 +136,38 @@ def test_workers_end_when_the_trainer_is_killed(tmp_path):
     alive = [w for w in workers if not gone(w)]
     assert not alive, f"workers {alive} outlived the trainer"
     assert not (tmp_path / "results.json").exists()
+
+
+def _band_from_routes(routes, lo=1.5, hi=3.0):
+    """Per step with two or more agents travelling: each travelling agent in band or not."""
+    steps = []
+    for t in range(1, max(len(r) for r in routes)):
+        active = [i for i, r in enumerate(routes) if len(r) - 1 >= t]
+        if len(active) < 2:
+            continue
+        steps.append([
+            lo <= min(math.dist(routes[i][t], routes[j][t]) for j in active if j != i) <= hi
+            for i in active
+        ])
+    return steps
+
+
+def test_greedy_meeting_and_per_agent_band_agree_with_the_route():
+    res = train(load_scenario("paper-c3", None, SHORT), workers=1)
+    for run in res["runs"]:
+        steps = _band_from_routes(run["greedy_route"])
+        every = [all(s) for s in steps]
+        assert run["greedy_in_band"] == pytest.approx(sum(every) / len(every))
+        first = every.index(True) if True in every else None
+        if first is None:
+            assert run["greedy_meet_step"] is None
+            assert run["greedy_in_band_after_meeting"] is None
+        else:
+            assert run["greedy_meet_step"] == first + 1  # steps count from 1
+            rest = every[first:]
+            assert run["greedy_in_band_after_meeting"] == pytest.approx(sum(rest) / len(rest))
+        agents = [x for s in steps for x in s]
+        assert run["greedy_agent_in_band"] == pytest.approx(sum(agents) / len(agents))
+    summary = res["summary"]
+    met = [r["greedy_meet_step"] for r in res["runs"] if r["greedy_meet_step"] is not None]
+    assert summary["runs_greedy_never_met"] == len(res["runs"]) - len(met)
