@@ -29,6 +29,8 @@ from swarm_nf_ros.errors import SwarmNfError
 __all__ = ["LaunchOptions", "launch", "pick_free_domain"]
 
 _STOP_GRACE_S = 10.0
+MAX_DOMAIN_ID = 232
+"""The highest domain id whose DDS ports fit below 65536 (Fast DDS refuses higher ones)."""
 _LINGERING: list[Any] = []
 """Monitors whose DDS teardown is left to the end of the process (see ``_Monitor.close``)."""
 
@@ -304,7 +306,8 @@ def _launch_in_process(opts: LaunchOptions, domain_id: int, stop: _StopRequest) 
     run = run_in_process(
         as_params(shared), domain_id=domain_id,
         agent_params=agent_params, world_params=as_params(dict(opts.world_params)),
-        recorder_params=None if opts.bag_root is None else as_params(_recorder_params(opts)),
+        recorder_params=None if opts.bag_root is None else as_params(
+            {**_recorder_params(opts), "writer_process": True}),
     )
     monitor = _Monitor(domain_id, opts.scenario.experiment.episodes, opts.progress,
                        opts.scenario.name, run)
@@ -390,6 +393,11 @@ def launch(opts: LaunchOptions) -> int:
             domain_id = int(env["ROS_DOMAIN_ID"])
         except ValueError:
             raise SwarmNfError(f"ROS_DOMAIN_ID: not an integer: {env['ROS_DOMAIN_ID']!r}") from None
+        if not 0 <= domain_id <= MAX_DOMAIN_ID:
+            raise SwarmNfError(
+                f"ROS_DOMAIN_ID: {domain_id} is out of range (0-{MAX_DOMAIN_ID}: DDS derives its "
+                "ports from it)"
+            )
     else:
         domain_id = pick_free_domain()
     env["ROS_DOMAIN_ID"] = str(domain_id)

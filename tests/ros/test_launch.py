@@ -263,10 +263,14 @@ def test_ctrl_c_stops_every_child_and_keeps_the_data(domain_id, tmp_path):
         assert (out / "learners" / f"agent_{i}.npz").is_file()
 
 
-def test_run_with_bad_input_is_one_line(capsys):
+def test_run_with_bad_input_is_one_line(capsys, monkeypatch, tmp_path):
     assert main(["run", "--scenario", "nope"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "unknown scenario 'nope'" in err[0]
+    monkeypatch.setenv("ROS_DOMAIN_ID", "233")
+    assert main(["run", "--episodes", "1", "--out", str(tmp_path), "--no-record"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "ROS_DOMAIN_ID: 233 is out of range (0-232" in err[0], err
 
 
 def _run_with_recorder_stopped(domain_id: int, root: Path) -> tuple[int, str, Path]:
