@@ -133,6 +133,10 @@ class BagWriter:
             self._start = log_time_ns
         self._end = max(self._end, log_time_ns)
 
+    def flush(self) -> None:
+        """Nothing to do: :meth:`write` has written (for the interface of
+        :class:`swarm_nf_ros.bag.writer_process.BagWriterProcess`)."""
+
     def set_custom(self, key: str, value: str) -> None:
         """Add to the custom data that :meth:`close` writes into the metadata."""
         self._custom[key] = value

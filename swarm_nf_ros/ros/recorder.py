@@ -58,6 +58,7 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rosgraph_msgs.msg import Clock
 
 from swarm_nf_ros.bag.writer import BagWriter, QosSpec
+from swarm_nf_ros.bag.writer_process import BagWriterProcess
 from swarm_nf_ros.config import to_mapping
 from swarm_nf_ros.ros import convert
 from swarm_nf_ros.ros.params import _SCENARIO_PARAMS, _declare, _scenario
@@ -176,8 +177,13 @@ class RecorderNode(Node):
                 description="once every topic is matched, run this process's threads in "
                 "SCHED_IDLE (only for a recorder in a process of its own)")
         ).value)
+        in_child = bool(self.declare_parameter(
+            "writer_process", False, ParameterDescriptor(
+                description="write the bag from a child process (for a recorder that shares "
+                "an executor with the lockstep nodes)")
+        ).value)
         n = scenario.world.n_agents
-        self.writer = BagWriter(
+        self.writer: BagWriter | BagWriterProcess = (BagWriterProcess if in_child else BagWriter)(
             root, name,
             custom_data={
                 "swarm_nf.scenario": scenario.name,
@@ -244,6 +250,7 @@ class RecorderNode(Node):
             self.writer.write(topic, data, received)
             if topic == CLOCK:
                 clock = data
+        self.writer.flush()
         self._last_message_at = time.monotonic()
         if clock is not None:
             self._progress.publish(_clock_of(clock))
