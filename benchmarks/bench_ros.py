@@ -14,7 +14,9 @@ subscribes, takes and orders every message, so its cost is DDS delivery to one m
 rclpy's take, without the bag), and the same run recorded to a bag (the recorder node), with the
 rate each costs; as processes ``swarm-nf run`` records in the background (the recorder in
 SCHED_IDLE once matched), and "+bag fg" is the same run with ``--foreground-recorder``. It also
-prints the start-up time to the first step of ``swarm-nf run``.
+prints the start-up time to the first step of ``swarm-nf run``, and per row the share of the
+machine's CPU time its hypervisor took meanwhile ("steal", from /proc/stat): on this virtual
+machine it ranged from a few per cent to half, and every rate falls with it.
 
     python benchmarks/bench_ros.py [--steps 3000] [--agents 1,2,4,8] [--repeat 3]
 """
@@ -254,6 +256,24 @@ def _run_system(
     return {"rate": result["steps_per_s"], "startup": result["startup_s"]}
 
 
+def _cpu_times() -> tuple[int, int] | None:
+    """(steal, total) jiffies of the whole machine from /proc/stat; None where there is none."""
+    try:
+        fields = Path("/proc/stat").read_text().split("\n", 1)[0].split()[1:]
+    except OSError:
+        return None
+    ticks = [int(x) for x in fields[:8]]  # user nice system idle iowait irq softirq steal
+    return ticks[7], sum(ticks)
+
+
+def _steal(before: tuple[int, int] | None) -> str:
+    """The share of CPU time the hypervisor took from this machine since ``before``."""
+    after = _cpu_times()
+    if before is None or after is None or after[1] == before[1]:
+        return "-"
+    return f"{(after[0] - before[0]) / (after[1] - before[1]):.0%}"
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=3000, help="lockstep steps per measurement")
@@ -275,13 +295,14 @@ def main(argv: list[str] | None = None) -> int:
           f"runs, {os.cpu_count()} cores, executor {os.environ.get('SWARM_NF_EXECUTOR', 'events')}")
     print(f"{'N':>3} {'mode':>11} {'bare':>7} {'system':>7} {'sys/bare':>9} {'+reader':>8} "
           f"{'cost':>5} {'+bag':>7} {'bag cost':>9} {'cost range':>11} {'+bag fg':>7} {'cost':>5} "
-          f"{'start-up s':>11}")
+          f"{'start-up s':>11} {'steal':>6}")
     with tempfile.TemporaryDirectory() as tmp_name:
         tmp = Path(tmp_name)
         k = 0
         for n in (int(x) for x in args.agents.split(",")):
             for in_process in (True, False):
                 bare, system, read, bagged, fg, startup = [], [], [], [], [], []
+                times = _cpu_times()
                 for _ in range(args.repeat):
                     k += 1
                     bare.append(_run_bare_world(n, args.steps, base_domain + k % 100, in_process))
@@ -314,7 +335,8 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"{n:>3} {mode:>11} {statistics.median(bare):>7.0f} {sys_rate:>7.0f} "
                       f"{sys_rate / statistics.median(bare):>9.2f} {reader_cols} {bag_rate:>7.0f} "
                       f"{1 - bag_rate / sys_rate:>8.0%} {min(costs):>5.0%}..{max(costs):<4.0%} "
-                      f"{fg_cols} {statistics.median(startup):>11.2f}", flush=True)
+                      f"{fg_cols} {statistics.median(startup):>11.2f} {_steal(times):>6}",
+                      flush=True)
     print("system: world + agents, no bag; +reader (processes): the same beside the recorder "
           "node with its MCAP writes made no-ops, in its own process (cost: 1 - median(+reader) "
           "/ median(system)); +bag: the same run recorded by the recorder node;")
@@ -322,6 +344,8 @@ def main(argv: list[str] | None = None) -> int:
     print("(as processes the recorder runs in SCHED_IDLE once matched, and the world waits for it "
           "when it falls 90 steps behind); +bag fg: the same with --foreground-recorder (normal "
           "priority), its cost against median(system)")
+    print("steal: the share of the machine's CPU time its hypervisor took during the row "
+          "(/proc/stat); rates fall with it")
     print("targets: system/bare >= 0.60; bag cost <= 20%; start-up to the first step <= 3 s "
           "with 8 agent processes")
     remove_stale_shm()  # the bare agents' segments (they end with os._exit)
