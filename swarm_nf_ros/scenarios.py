@@ -134,13 +134,13 @@ def _build() -> dict[str, ScenarioConfig]:
             name="paper-d",
             description=(
                 "Simulation (d): paper-b-swarm's trained agents restarted from (1,22) and (19,1),"
-                " evaluated without learning."
+                " learning on for 2000 trials (the paper's 2,000 in every simulation)."
             ),
             learner=SWARM_LEARNER,
             world=replace(b_world, starts=((1.0, 22.0), (19.0, 1.0))),
             rewards=_SWARM,
             experiment=ExperimentConfig(
-                episodes=100, learning=False, route_episodes=(1,), pretrain="paper-b-swarm"
+                episodes=2000, learning=True, route_episodes=(1,), pretrain="paper-b-swarm"
             ),
         ),
         ScenarioConfig(

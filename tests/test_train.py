@@ -48,11 +48,27 @@ def test_the_printed_eq5_denominator_runs():
     assert len(res["runs"][0]["episode_steps"]) == 12
 
 
-def test_paper_d_trains_paper_b_swarm_then_evaluates_the_saved_learners(tmp_path):
+def test_paper_d_trains_paper_b_swarm_then_learns_on_from_the_new_starts(tmp_path):
+    default = load_scenario("paper-d", None, [])
+    assert default.experiment.learning and default.experiment.episodes == 2000
     scenario = load_scenario(
         "paper-d", None,
         ["experiment.runs=1", "experiment.episodes=2", "experiment.pretrain_episodes=10",
          "world.max_steps=2000"],
+    )
+    train(scenario, tmp_path, workers=1)
+    from swarm_nf_ros.core.actor_critic import FuzzyActorCritic
+
+    before = FuzzyActorCritic.load(tmp_path / "pretrain" / "learners" / "run_0" / "agent_0.npz")
+    after = FuzzyActorCritic.load(tmp_path / "learners" / "run_0" / "agent_0.npz")
+    assert after.v[: len(before.v)] != before.v  # it learned from (1,22)
+
+
+def test_paper_d_with_learning_off_evaluates_the_saved_learners(tmp_path):
+    scenario = load_scenario(
+        "paper-d", None,
+        ["experiment.runs=1", "experiment.episodes=2", "experiment.pretrain_episodes=10",
+         "world.max_steps=2000", "experiment.learning=false"],
     )
     res = train(scenario, tmp_path, workers=1)
     run = res["runs"][0]
