@@ -207,10 +207,12 @@ def cmd_compare(args: argparse.Namespace) -> int:
             label += "'"
         curves[label] = [r["episode_steps"] for r in data["runs"]]
         shortest += list(data.get("summary", {}).get("shortest_steps") or [])
-        first = data["runs"][0]
-        if first.get("greedy_route") and "config" in data:
-            panels.append((first["greedy_route"], data["config"],
-                           f"{label}: run 0 (seed {first.get('seed')}), greedy after training"))
+        if not 0 <= args.run < len(data["runs"]):
+            raise SwarmNfError(f"--run {args.run}: {path} holds runs 0-{len(data['runs']) - 1}")
+        chosen = data["runs"][args.run]
+        if chosen.get("greedy_route") and "config" in data:
+            panels.append((chosen["greedy_route"], data["config"],
+                           f"{label}: run {args.run} (seed {chosen.get('seed')}), greedy"))
     out = Path(args.out)
     if out.parent and not out.parent.is_dir():
         raise SwarmNfError(f"{out.parent}: output folder does not exist")
@@ -350,7 +352,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--title", default="Individual vs swarm learning (steps per trial)",
                    help="figure title")
     p.add_argument("--routes", metavar="FILE.png",
-                   help="also draw each file's greedy routes (run 0) side by side (Fig. 13, 14)")
+                   help="also draw each file's greedy routes side by side (Fig. 13, 14)")
+    p.add_argument("--run", type=int, default=0, metavar="R",
+                   help="whose greedy routes --routes draws (default run 0)")
     p.add_argument("--threshold", type=float, metavar="STEPS",
                    help="convergence level in steps (default: twice the longest shortest route)")
     p.add_argument("--window", type=int, default=50, metavar="N",

@@ -116,6 +116,9 @@ def test_compare_labels_and_bad_input(tmp_path, capsys):
     assert "cannot read" in capsys.readouterr().err
     assert main(["compare", a, "--out", str(tmp_path / "no" / "f.png")]) == 2
     assert "does not exist" in capsys.readouterr().err
+    assert main(["compare", a, "--out", out, "--routes", out, "--run", "1"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--run 1: " in err[0] and "holds runs 0-0" in err[0], err
 
 
 def test_arena_draws_the_maze_and_names_its_shortest_routes(tmp_path, capsys):
