@@ -200,6 +200,7 @@ class RecorderNode(Node):
         self._taps: list[tuple[str, Subscription]] = []
         self._tap_set: set[Subscription] = set()
         self._deferred: tuple[type, str, QoSProfile] | None = None
+        self._optional = {diagnostics_topic(i) for i in range(n)}
         for topic, cls, qos in system_topics(n):
             self.writer.add_topic(topic, _type_name(cls), _spec(qos))
             if topic == POSES:
@@ -271,8 +272,12 @@ class RecorderNode(Node):
         which the recorder may otherwise match only after the run has started, when their
         writers' short history no longer holds step 0. (The agents wait likewise until their
         writers have matched the recorder.) So the bag starts at step 0 on every topic.
+        The agents' diagnostics are not waited for: an agent may publish none
+        (``diagnostics: false``), and one that does waits for the recorder itself.
         """
-        if self._deferred is None or any(t.get_publisher_count() < 1 for _, t in self._taps):
+        if self._deferred is None or any(
+            t.get_publisher_count() < 1 for topic, t in self._taps if topic not in self._optional
+        ):
             return
         self._tap(*self._deferred)
         self._deferred = None

@@ -12,11 +12,12 @@ from swarm_nf_ros.bag.reader import BagReader, decoded
 from swarm_nf_ros.ros.runtime import run_in_process
 
 
-def _recorded_run(tmp_path, domain_id, name, seed=4):
+def _recorded_run(tmp_path, domain_id, name, seed=4, agent_params=None):
     run = run_in_process(
         [Parameter("scenario", value="paper-b-individual"), Parameter("episodes", value=3),
          Parameter("seed", value=seed), Parameter("overrides", value=["world.max_steps=150"])],
         domain_id=domain_id,
+        agent_params=agent_params,
         world_params=[Parameter("recorder", value=True)],
         recorder_params=[Parameter("bag_root", value=str(tmp_path)),
                          Parameter("bag_name", value=name)],
@@ -57,6 +58,18 @@ def test_recorded_bag_decodes_and_matches_the_episode_events(tmp_path, domain_id
     assert [(r.episode, r.steps, r.arrivals) for r in rows] == [
         (r["episode"], r["steps"], r["arrivals"]) for r in records
     ]
+
+
+def test_agents_without_diagnostics_are_recorded(tmp_path, domain_id):
+    """The recorder does not wait for diagnostics that no agent publishes (it did: the world's
+    start timeout named the recorder)."""
+    quiet = {i: [Parameter("diagnostics", value=False)] for i in range(2)}
+    bag, records = _recorded_run(tmp_path, domain_id, "quiet", agent_params=quiet)
+    counts: dict[str, int] = {}
+    for m in BagReader(bag).messages():
+        counts[m.topic] = counts.get(m.topic, 0) + 1
+    assert "/agent_0/diagnostics" not in counts and "/agent_1/diagnostics" not in counts
+    assert counts["/swarm/poses"] == sum(r["steps"] for r in records) + len(records)
 
 
 def test_same_seed_same_payloads(tmp_path, domain_id):
