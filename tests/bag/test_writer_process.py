@@ -1,9 +1,9 @@
 import os
+import select
 import signal
 import subprocess
 import sys
 import textwrap
-import time
 
 import pytest
 import yaml
@@ -74,14 +74,20 @@ def test_the_bag_is_finalised_when_its_parent_dies(tmp_path):
             w.write("/clock", b"\\x00\\x01\\x00\\x00" + bytes(8), 1000 + i)
         w.flush()
         w.write("/clock", b"never sent", 5000)
+        print(w._proc.pid, flush=True)
         os.kill(os.getpid(), signal.SIGKILL)
     """)
-    proc = subprocess.run([sys.executable, "-c", script], timeout=60)
+    proc = subprocess.run([sys.executable, "-c", script], timeout=60, stdout=subprocess.PIPE)
     assert proc.returncode == -signal.SIGKILL
-    deadline = time.monotonic() + 30
-    while not (tmp_path / "b" / "metadata.yaml").exists():
-        assert time.monotonic() < deadline, "the orphaned writer did not finalise the bag"
-        time.sleep(0.05)
+    try:
+        child = os.pidfd_open(int(proc.stdout))
+    except ProcessLookupError:
+        child = None  # already gone
+    if child is not None:
+        ended, _, _ = select.select([child], [], [], 30)  # readable once the process has ended
+        os.close(child)
+        assert ended, "the orphaned writer did not end"
+    assert (tmp_path / "b" / "metadata.yaml").exists()
     assert _info(tmp_path / "b")["message_count"] == 500
     assert [t for _, t, _, _ in _messages(tmp_path / "b")] == list(range(1000, 1500))
 
