@@ -43,6 +43,7 @@ from rclpy.context import Context  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
 
+from swarm_nf_ros.ros.launch import cpu_ticks  # noqa: E402
 from swarm_nf_ros.ros.runtime import (  # noqa: E402
     make_executor,
     remove_stale_shm,
@@ -257,13 +258,9 @@ def _run_system(
 
 
 def _cpu_times() -> tuple[int, int] | None:
-    """(steal, total) jiffies of the whole machine from /proc/stat; None where there is none."""
-    try:
-        fields = Path("/proc/stat").read_text().split("\n", 1)[0].split()[1:]
-    except OSError:
-        return None
-    ticks = [int(x) for x in fields[:8]]  # user nice system idle iowait irq softirq steal
-    return ticks[7], sum(ticks)
+    """(steal, total) jiffies of the whole machine; None where there is no /proc/stat."""
+    ticks = cpu_ticks()
+    return None if ticks is None else (ticks[7], sum(ticks))
 
 
 def _steal(before: tuple[int, int] | None) -> str:

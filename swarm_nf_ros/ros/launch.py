@@ -61,23 +61,26 @@ times as long as with the recorder at normal priority. So ``swarm-nf run`` recor
 background only where, just before it starts, less than this fraction of the CPU is busy."""
 
 
+def cpu_ticks() -> list[int] | None:
+    """The machine's CPU time so far in jiffies, from the first line of Linux's /proc/stat:
+    user, nice, system, idle, iowait, irq, softirq, steal; None where there is none."""
+    try:
+        with open("/proc/stat") as fh:
+            ticks = [int(x) for x in fh.readline().split()[1:9]]
+    except (OSError, ValueError):
+        return None
+    return ticks if len(ticks) == 8 else None
+
+
 def cpu_busy(seconds: float) -> float | None:
     """The fraction of all cores' time spent busy over ``seconds`` (Linux /proc/stat), or None."""
-
-    def sample() -> tuple[int, int]:
-        with open("/proc/stat") as fh:
-            v = [int(x) for x in fh.readline().split()[1:9]]
-        return v[3] + v[4], sum(v)  # idle + iowait, everything
-
-    try:
-        idle0, total0 = sample()
-        time.sleep(seconds)
-        idle1, total1 = sample()
-    except (OSError, ValueError, IndexError):
+    before = cpu_ticks()
+    time.sleep(seconds)
+    after = cpu_ticks()
+    if before is None or after is None or sum(after) <= sum(before):
         return None
-    if total1 <= total0:
-        return None
-    return 1.0 - (idle1 - idle0) / (total1 - total0)
+    idle = (after[3] + after[4]) - (before[3] + before[4])  # idle + iowait
+    return 1.0 - idle / (sum(after) - sum(before))
 
 
 def _probe_domain(domain_id: int, wait_s: float) -> bool:

@@ -194,8 +194,7 @@ class WorldNode(Node):
                         "waiting for it (it may lose messages)"
                     )
                     self._gated = False
-                    self._held_since = None
-                    self._step()
+                    self._release()
 
     # --- stepping ---------------------------------------------------------------------------
 
@@ -279,8 +278,12 @@ class WorldNode(Node):
         if self._held_since is not None and self._phase == "running" and (
             not self._ahead_of_recorder()
         ):
-            self._held_since = None
-            self._step()
+            self._release()
+
+    def _release(self) -> None:
+        """Take the step that was held for the recorder."""
+        self._held_since = None
+        self._step()
 
     def _realtime_step(self) -> None:
         if self._phase == "running":
