@@ -1,14 +1,15 @@
-"""A rosbag2 bag (folder + MCAP file + metadata.yaml) written with the ``mcap`` library.
+"""A rosbag2 bag (folder + MCAP file + metadata.yaml).
 
 Layout: ``<root>/<name>/<name>_0.mcap`` and ``<root>/<name>/metadata.yaml`` (rosbag2 version 9),
 MCAP profile ``ros2``, schemas ``pkg/msg/Type`` in ``ros2msg`` with every dependency, channels
 ``cdr`` with ``offered_qos_profiles`` and ``topic_type_hash`` metadata, and a copy of the
 metadata in an MCAP metadata record named ``rosbag2`` (as rosbag2's MCAP plugin writes).
 
-Crash safety: messages go into chunks of at most :data:`CHUNK_SIZE` bytes; a full chunk is larger
-than the file's write buffer, so it goes to the OS at once (with the small index records buffered
-before it); a SIGKILL loses at most the chunk being filled, and
-:func:`swarm_nf_ros.bag.reader.recover` rebuilds a valid bag from what is on disk.
+The MCAP file is written by :class:`swarm_nf_ros.bag.mcap_file.McapFile` (the ``mcap`` library's
+writer cost the recorder 5-8 us a message; it reads the bags back). Crash safety: messages go
+into chunks of at most :data:`CHUNK_SIZE` bytes, each handed to the OS as it fills; a SIGKILL
+loses at most the chunk being filled, and :func:`swarm_nf_ros.bag.reader.recover` rebuilds a
+valid bag from what is on disk.
 """
 
 from __future__ import annotations
@@ -22,15 +23,13 @@ from types import TracebackType
 from typing import Any, BinaryIO
 
 import yaml
-from mcap.writer import CompressionType, Writer
 
 from swarm_nf_ros import __version__
+from swarm_nf_ros.bag.mcap_file import CHUNK_SIZE, McapFile
 from swarm_nf_ros.bag.msgdefs import definition_text, type_hash
 from swarm_nf_ros.errors import SwarmNfError
 
 __all__ = ["CHUNK_SIZE", "BagError", "BagWriter", "QosSpec", "metadata_yaml"]
-
-CHUNK_SIZE = 64 * 1024
 
 
 class BagError(SwarmNfError):
@@ -88,18 +87,12 @@ class BagWriter:
             raise BagError(f"{self.folder}: cannot create the bag folder ({exc.strerror})") from None
         self.mcap_path = self.folder / f"{name}_0.mcap"
         self._file: BinaryIO = open(self.mcap_path, "xb")  # noqa: SIM115
-        self._writer = Writer(
-            self._file, chunk_size=CHUNK_SIZE, compression=CompressionType.NONE
-        )
-        self._writer.start(profile="ros2", library=f"swarm_nf_ros {__version__}")
+        self._mcap = McapFile(self._file, profile="ros2", library=f"swarm_nf_ros {__version__}")
         # The run's description up front too, so that a bag cut short still says what it is.
-        self._writer.add_metadata("swarm_nf", dict(custom_data or {}))
-        self._file.flush()
+        self._mcap.add_metadata("swarm_nf", dict(custom_data or {}))
         self._schemas: dict[str, int] = {}
         self._topics: dict[str, _Topic] = {}
         self._custom = dict(custom_data or {})
-        self._start: int | None = None
-        self._end = 0
         self._closed = False
 
     def add_topic(self, name: str, type_name: str, qos: QosSpec) -> None:
@@ -107,10 +100,10 @@ class BagWriter:
         if name in self._topics:
             return
         if type_name not in self._schemas:
-            self._schemas[type_name] = self._writer.register_schema(
+            self._schemas[type_name] = self._mcap.add_schema(
                 name=type_name, encoding="ros2msg", data=definition_text(type_name).encode()
             )
-        channel_id = self._writer.register_channel(
+        channel_id = self._mcap.add_channel(
             topic=name,
             message_encoding="cdr",
             schema_id=self._schemas[type_name],
@@ -124,14 +117,8 @@ class BagWriter:
     def write(self, topic: str, data: bytes, log_time_ns: int) -> None:
         """One serialized (CDR) message, as DDS delivered it."""
         t = self._topics[topic]
-        self._writer.add_message(
-            t.channel_id, log_time=log_time_ns, data=data, publish_time=log_time_ns,
-            sequence=t.count,
-        )
+        self._mcap.add_message(t.channel_id, t.count, log_time_ns, data)
         t.count += 1
-        if self._start is None or log_time_ns < self._start:
-            self._start = log_time_ns
-        self._end = max(self._end, log_time_ns)
 
     def flush(self) -> None:
         """Nothing to do: :meth:`write` has written (for the interface of
@@ -143,8 +130,9 @@ class BagWriter:
 
     def info(self) -> dict[str, Any]:
         """rosbag2 version-9 metadata of what has been written."""
-        start = self._start or 0
-        duration = max(0, self._end - start)
+        first, last = self._mcap.time_range
+        start = first or 0
+        duration = max(0, last - start)
         count = sum(t.count for t in self._topics.values())
         return {
             "version": 9,
@@ -187,11 +175,10 @@ class BagWriter:
             return
         self._closed = True
         info = self.info()
-        self._writer.add_metadata(
+        self._mcap.add_metadata(
             "rosbag2", {"serialized_metadata": yaml.safe_dump(info, sort_keys=False)}
         )
-        self._writer.finish()
-        self._file.flush()
+        self._mcap.finish()
         os.fsync(self._file.fileno())
         self._file.close()
         fd, tmp = tempfile.mkstemp(dir=self.folder, prefix=".metadata.", suffix=".tmp")
