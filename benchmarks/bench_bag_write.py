@@ -20,8 +20,8 @@ from mcap.writer import CompressionType, Writer
 
 from swarm_nf_ros.bag.mcap_file import CHUNK_SIZE, McapFile
 
-SIZES = [16, 52, 72, 80, 236]
-"""CDR sizes of /clock, poses (one agent), reward, action and diagnostics in a one-agent run."""
+SIZES = [12, 84, 52, 76, 204]
+"""CDR sizes of /clock, poses, reward, action and diagnostics (mean) in a one-agent run's bag."""
 
 
 def _library(path: Path, payloads: list[bytes], channels: list[int]) -> float:
@@ -34,7 +34,7 @@ def _library(path: Path, payloads: list[bytes], channels: list[int]) -> float:
         t0 = time.process_time()
         for k, (data, ch) in enumerate(zip(payloads, channels)):
             writer.add_message(ids[ch], log_time=k, data=data, publish_time=k, sequence=k)
-        writer.finish()
+        writer.finish()  # type: ignore[no-untyped-call]
         return time.process_time() - t0
 
 
