@@ -1,17 +1,18 @@
 """A lean MCAP file writer: chunked, uncompressed, indexed, with a summary section.
 
-It writes what ``mcap.writer.Writer`` writes for an uncompressed chunked file (Header; Schema,
-Channel and Metadata records; Chunks of Message records, each followed by its Message Index
-records; Data End; a summary of Schemas, Channels, Statistics, Chunk Indexes and Metadata
-Indexes with Summary Offsets; Footer) from https://mcap.dev/spec, but encodes a message with one
-``struct`` call into a growing chunk: 0.5-1 us a message against 5-8 us for the library's
-record objects (``benchmarks/bench_bag_write.py``). That difference is the recorder's largest
-cost per message after DDS's own, and a recorder's CPU time is what recording takes from the
-lockstep on a two-core machine (README, Speed). Reading stays with the ``mcap`` library.
+It writes the records ``mcap.writer.Writer`` writes for an uncompressed chunked file, following
+https://mcap.dev/spec: Header; Schema, Channel and Metadata records; Chunks of Message records,
+each followed by its Message Index records; Data End; a summary of Schemas, Channels,
+Statistics, Chunk Indexes and Metadata Indexes with Summary Offsets; Footer. It encodes a
+message with one ``struct`` call into the open chunk: 0.75 us a message against 4.3 us for the
+library's record objects (``benchmarks/bench_bag_write.py``). A recorder's CPU time is what
+recording takes from the lockstep on a two-core machine, and the writer was the largest part of
+it after DDS's own (README, Speed). Reading stays with the ``mcap`` library.
 
-Schemas and channels are written as top-level records as they are added, before any chunk that
-uses them, so a file cut short keeps them. A chunk goes to the OS as soon as it is full
-(:data:`CHUNK_SIZE` bytes); a SIGKILL loses at most the chunk being filled.
+Unlike the library, it writes schemas and channels as top-level records as soon as they are
+added (before any chunk that uses them, so a file cut short keeps them) and a data section CRC.
+A chunk goes to the OS as soon as it is full (:data:`CHUNK_SIZE` bytes); a SIGKILL loses at most
+the chunk being filled.
 """
 
 from __future__ import annotations
