@@ -71,11 +71,10 @@ class McapFile:
         self._metadata_index: list[bytes] = []
         self._chunk_index: list[bytes] = []
         self._counts: dict[int, int] = {}
-        self.message_count = 0
-        self.start_time: int | None = None
-        """The earliest log time written (ns), or None."""
-        self.end_time = 0
-        """The latest log time written (ns)."""
+        self._message_count = 0
+        """Messages in the chunks written so far; likewise their earliest and latest log time."""
+        self._start_time: int | None = None
+        self._end_time = 0
         self._chunk = bytearray()
         self._chunk_start = 0
         self._chunk_end = 0
@@ -109,6 +108,7 @@ class McapFile:
         self._channels.append(record)
         self._counts[channel_id] = 0
         self._write(record)
+        self._stream.flush()  # a file cut short still names its channels (and their schemas)
         return channel_id
 
     def add_metadata(self, name: str, values: Mapping[str, str]) -> None:
@@ -167,10 +167,10 @@ class McapFile:
             + _u16_u64_map(offsets) + struct.pack("<Q", self._pos - index_start) + _str("")
             + struct.pack("<QQ", len(records), len(records)))))
         self._stream.flush()
-        if self.start_time is None or self._chunk_start < self.start_time:
-            self.start_time = self._chunk_start
-        self.end_time = max(self.end_time, self._chunk_end)
-        self.message_count += self._chunk_messages
+        if self._start_time is None or self._chunk_start < self._start_time:
+            self._start_time = self._chunk_start
+        self._end_time = max(self._end_time, self._chunk_end)
+        self._message_count += self._chunk_messages
         self._chunk = bytearray()
         self._index = {}
         self._chunk_messages = 0
@@ -178,7 +178,7 @@ class McapFile:
     @property
     def time_range(self) -> tuple[int | None, int]:
         """(earliest, latest) log time of every message added so far, the open chunk's too."""
-        start, end = self.start_time, self.end_time
+        start, end = self._start_time, self._end_time
         if self._chunk_messages:
             start = self._chunk_start if start is None else min(start, self._chunk_start)
             end = max(end, self._chunk_end)
@@ -195,9 +195,9 @@ class McapFile:
         summary = bytearray()
         offsets = bytearray()
         statistics = _record(_STATISTICS, struct.pack(
-            "<QHIIIIQQ", self.message_count, len(self._schemas), len(self._channels), 0,
-            len(self._metadata_index), len(self._chunk_index), self.start_time or 0,
-            self.end_time) + _u16_u64_map(self._counts))
+            "<QHIIIIQQ", self._message_count, len(self._schemas), len(self._channels), 0,
+            len(self._metadata_index), len(self._chunk_index), self._start_time or 0,
+            self._end_time) + _u16_u64_map(self._counts))
         for opcode, group in ((_SCHEMA, self._schemas), (_CHANNEL, self._channels),
                               (_STATISTICS, [statistics]), (_CHUNK_INDEX, self._chunk_index),
                               (_METADATA_INDEX, self._metadata_index)):

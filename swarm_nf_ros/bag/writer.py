@@ -6,7 +6,7 @@ MCAP profile ``ros2``, schemas ``pkg/msg/Type`` in ``ros2msg`` with every depend
 metadata in an MCAP metadata record named ``rosbag2`` (as rosbag2's MCAP plugin writes).
 
 The MCAP file is written by :class:`swarm_nf_ros.bag.mcap_file.McapFile` (the ``mcap`` library's
-writer cost the recorder 5-8 us a message; it reads the bags back). Crash safety: messages go
+writer cost the recorder 4-8 us a message; it reads the bags back). Crash safety: messages go
 into chunks of at most :data:`CHUNK_SIZE` bytes, each handed to the OS as it fills; a SIGKILL
 loses at most the chunk being filled, and :func:`swarm_nf_ros.bag.reader.recover` rebuilds a
 valid bag from what is on disk.

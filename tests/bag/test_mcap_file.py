@@ -148,3 +148,17 @@ def test_a_file_cut_mid_chunk_keeps_its_channels_and_full_chunks():
     assert kept == messages[:len(kept)]
     lost = sum(1 + 8 + 22 + len(d) for _, _, d in messages[len(kept):])
     assert 0 < lost <= CHUNK_SIZE
+
+
+def test_channels_reach_the_file_before_any_message(tmp_path):
+    path = tmp_path / "x.mcap"
+    with open(path, "wb") as fh:  # buffered, as BagWriter opens it
+        out = McapFile(fh, profile="ros2", library="test")
+        schema = out.add_schema("s", "ros2msg", b"")
+        out.add_channel("/clock", "cdr", schema, {})
+        out.add_message(1, 0, 5, b"abc")
+        records = []
+        with pytest.raises(EndOfFile):
+            for record in StreamReader(io.BytesIO(path.read_bytes())).records:
+                records.append(type(record).__name__)
+        assert records == ["Header", "Schema", "Channel"]
