@@ -146,7 +146,7 @@ class McapFile:
         """Write the chunk being filled and its message indexes; hand them to the OS."""
         if not self._chunk_messages:
             return
-        records = bytes(self._chunk)
+        records = self._chunk  # replaced by a new buffer below, so not copied
         head = (struct.pack("<QQQI", self._chunk_start, self._chunk_end, len(records),
                             zlib.crc32(records))
                 + _str("") + struct.pack("<Q", len(records)))

@@ -16,11 +16,10 @@ from mcap.exceptions import McapError
 from mcap.records import Channel, Header, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 
+from swarm_nf_ros.bag.mcap_file import MAGIC
 from swarm_nf_ros.bag.writer import BagError, BagWriter, QosSpec
 
 __all__ = ["BagReader", "RawMessage", "decoded", "recover"]
-
-_MAGIC = b"\x89MCAP0\r\n"
 
 
 @dataclass(frozen=True)
@@ -65,16 +64,16 @@ class BagReader:
         else:
             raise BagError(f"{path}: no such bag")
         with open(self.mcap_path, "rb") as fh:
-            head = fh.read(len(_MAGIC))
+            head = fh.read(len(MAGIC))
         if not head:
             raise BagError(f"{self.mcap_path}: empty file")
-        if head != _MAGIC:
+        if head != MAGIC:
             raise BagError(f"{self.mcap_path}: not an MCAP file (bad magic)")
         with open(self.mcap_path, "rb") as fh:
-            fh.seek(-len(_MAGIC), 2) if self.mcap_path.stat().st_size > 2 * len(_MAGIC) else None
+            fh.seek(-len(MAGIC), 2) if self.mcap_path.stat().st_size > 2 * len(MAGIC) else None
             tail = fh.read()
         self._read_description()
-        if not tail.endswith(_MAGIC):
+        if not tail.endswith(MAGIC):
             self.damage.append(f"{self.mcap_path}: truncated (no end magic); "
                                f"`swarm-nf bag recover` rebuilds it")
 
