@@ -1,0 +1,92 @@
+"""Golden outputs: fixed-seed rollouts whose step counts and learner arrays must not change.
+
+Each case trains one run of a preset (with a few overrides) for a fixed number of trials and keeps
+what defines the outcome: every episode's step count, every agent's arrival steps, and each
+agent's final learner arrays (critic and actor weights, the membership-function centres, the rule
+table) with the state of its random stream. ``tests/core/test_golden.py`` replays every case and
+compares; ``python -m tests.golden`` writes the files under ``tests/data/golden/`` (only when the
+learner's results are meant to change, and say so in the commit).
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from swarm_nf_ros.config import apply_overrides, parse_override
+from swarm_nf_ros.scenarios import get_scenario
+from swarm_nf_ros.train import make_run, run_episode
+
+GOLDEN_DIR = Path(__file__).parent / "data" / "golden"
+
+
+@dataclass(frozen=True)
+class Case:
+    name: str
+    scenario: str
+    episodes: int
+    overrides: tuple[str, ...] = ()
+    seed: int = 0
+
+
+CASES = (
+    Case("paper-a", "paper-a", 300),
+    Case("paper-b-swarm", "paper-b-swarm", 300, ("world.max_steps=2000",)),
+    Case("paper-I-individual", "paper-I-individual", 100),
+    Case("paper-II-swarm", "paper-II-swarm", 100),
+    # The variants the presets do not use, each on a short run.
+    Case("neighbour-inputs", "paper-b-swarm", 20,
+         ("world.max_steps=2000", "learner.inputs=position+neighbour"), seed=3),
+    Case("weights-bounded", "paper-b-individual", 60,
+         ("world.max_steps=2000", "learner.actor_normalization=weights",
+          "learner.actor_bound=2.0"), seed=4),
+    Case("continuous-pg-weights", "paper-II-individual", 30,
+         ("learner.actor_update=policy_gradient", "learner.actor_normalization=weights"), seed=5),
+)
+
+
+def rollout(case: Case) -> dict[str, np.ndarray]:
+    """The case's run: per-episode steps and arrivals, and each learner's arrays at the end."""
+    scenario = apply_overrides(get_scenario(case.scenario), [parse_override(o) for o in case.overrides])
+    env, learners = make_run(scenario, case.seed)
+    steps = []
+    arrivals = []
+    for _ in range(case.episodes):
+        ep = run_episode(env, learners)
+        steps.append(ep.steps)
+        arrivals.append([-1 if a is None else a for a in ep.arrivals])
+    out: dict[str, np.ndarray] = {
+        "episode_steps": np.asarray(steps, dtype=np.int64),
+        "arrivals": np.asarray(arrivals, dtype=np.int64),
+    }
+    for i, learner in enumerate(learners):
+        arrays = learner.state_arrays()
+        meta = json.loads(str(arrays.pop("meta")))
+        out[f"agent_{i}/rng"] = np.array(json.dumps(meta["rng"], sort_keys=True))
+        for key, value in arrays.items():
+            out[f"agent_{i}/{key}"] = value
+    return out
+
+
+def path_of(case: Case) -> Path:
+    return GOLDEN_DIR / f"{case.name}.npz"
+
+
+def main(argv: list[str] | None = None) -> int:
+    names = set(argv if argv is not None else sys.argv[1:])
+    GOLDEN_DIR.mkdir(parents=True, exist_ok=True)
+    for case in CASES:
+        if names and case.name not in names:
+            continue
+        arrays = rollout(case)
+        np.savez_compressed(path_of(case), **arrays)  # type: ignore[arg-type]
+        print(f"{case.name}: {arrays['episode_steps'].sum()} steps -> {path_of(case)}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
