@@ -4,34 +4,43 @@ PYTHON ?= python3.11
 VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-stamp
+# The learner's arithmetic is compiled (swarm_nf_ros/core/_learner.pyx): `pip install -e` builds
+# it, and this rebuilds it in place whenever the source changes.
+BUILT := $(VENV)/.learner-built
 STAMP_TIME := $(shell date +%Y%m%d-%H%M%S)
 
-.PHONY: venv run train test bench section32 clean
+.PHONY: venv build run train test bench section32 clean
 
-$(STAMP): setup.py setup.cfg package.xml
+$(STAMP): setup.py setup.cfg package.xml pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e '.[ros,test]'
-	touch $(STAMP)
+	$(PY) -m pip install --quiet -e '.[ros,test,build]'
+	touch $(STAMP) $(BUILT)
 
-venv: $(STAMP)
+$(BUILT): $(STAMP) swarm_nf_ros/core/_learner.pyx
+	$(PY) setup.py --quiet build_ext --inplace
+	touch $(BUILT)
 
-run: $(STAMP)
+venv: $(BUILT)
+
+build: $(BUILT)
+
+run: $(BUILT)
 	$(VENV)/bin/swarm-nf run --scenario paper-b-swarm --episodes 300 --set world.max_steps=400 \
 		--out out/run-paper-b-swarm-$(STAMP_TIME)
 
-train: $(STAMP)
+train: $(BUILT)
 	$(VENV)/bin/swarm-nf train --scenario paper-b-swarm --runs 2 --episodes 150 \
 		--out out/paper-b-swarm-$(STAMP_TIME)
 
-test: $(STAMP)
+test: $(BUILT)
 	$(VENV)/bin/mypy
 	$(PY) -m pytest -q tests
 
 # Section 3.2 in full: the four presets, 10 runs x 2000 trials each (about 1.5 h on 2 cores),
 # then Fig. 15 (learning curves) and Fig. 13/14 (greedy routes) per arena into out/section32/.
 S32 := out/section32
-section32: $(STAMP)
+section32: $(BUILT)
 	for s in paper-I-individual paper-I-swarm paper-II-individual paper-II-swarm; do \
 		$(VENV)/bin/swarm-nf train --scenario $$s --out $(S32)/$$s || exit 1; done
 	$(VENV)/bin/swarm-nf compare $(S32)/paper-I-individual/results.json \
@@ -41,9 +50,9 @@ section32: $(STAMP)
 		$(S32)/paper-II-swarm/results.json --out $(S32)/fig15_maze.png \
 		--routes $(S32)/fig14_maze_routes.png --title "Simulation II, maze (Fig. 15b)"
 
-bench: $(STAMP)
+bench: $(BUILT)
 	$(PY) benchmarks/bench_core.py --paper-a
 	$(PY) benchmarks/bench_ros.py
 
 clean:
-	rm -rf $(VENV) build *.egg-info
+	rm -rf $(VENV) build *.egg-info swarm_nf_ros/core/_learner.c swarm_nf_ros/core/_learner.*.so

@@ -1,26 +1,47 @@
-from setuptools import find_packages, setup
+import hashlib
+from pathlib import Path
+
+import numpy
+from Cython.Build import cythonize
+from setuptools import Extension, find_packages, setup
 
 package_name = "swarm_nf_ros"
+
+_KERNEL = f"{package_name}/core/_learner.pyx"
+_KERNEL_SHA256 = hashlib.sha256((Path(__file__).parent / _KERNEL).read_bytes()).hexdigest()
+
+learner_extension = Extension(
+    f"{package_name}.core._learner",
+    [_KERNEL],
+    include_dirs=[numpy.get_include()],  # numpy/random/bitgen.h: Eq. 6 draws from the Generator
+    define_macros=[("SWARM_NF_SOURCE_SHA256", f'"{_KERNEL_SHA256}"')],
+    # No fused multiply-add and no reassociation, whatever CFLAGS say: the learner's numbers are
+    # the same on every machine and the same as the equations' left-to-right sums.
+    extra_compile_args=["-O2", "-ffp-contract=off", "-fno-fast-math"],
+)
 
 setup(
     name=package_name,
     version="0.1.0",
     packages=find_packages(include=[package_name, f"{package_name}.*"]),
-    package_data={package_name: ["py.typed", "ros/data/*.xml"]},
+    package_data={package_name: ["py.typed", "ros/data/*.xml", "core/*.pyi"]},
+    ext_modules=cythonize([learner_extension], language_level=3, quiet=True),
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{package_name}"]),
         (f"share/{package_name}", ["package.xml"]),
     ],
     python_requires=">=3.11",
     install_requires=[
-        "numpy>=1.26", "pyyaml>=6", "matplotlib>=3.8", "tqdm>=4.66", "mcap>=1.2",
+        "numpy>=2.0", "pyyaml>=6", "matplotlib>=3.8", "tqdm>=4.66", "mcap>=1.2",
         "mcap-ros2-support>=0.5",
     ],
     extras_require={
         "ros": ["ros-jazzy-rclpy[fastrtps]", "ros-jazzy-common-interfaces"],
         "test": ["pytest>=8", "mypy>=1.10", "types-PyYAML", "rosbags>=0.10"],
+        # `make build` recompiles the learner in place with these (no isolated build).
+        "build": ["Cython>=3.0,<4", "setuptools>=68"],
     },
-    zip_safe=True,
+    zip_safe=False,
     maintainer="swarm_nf_ros developers",
     maintainer_email="swarm-nf-ros@users.noreply.github.com",
     description="Neuro-fuzzy actor-critic swarm learning (Kuremoto et al.) as ROS 2 nodes.",

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
-__all__ = ["CheckpointError", "ConfigError", "SwarmNfError", "UnknownScenarioError"]
+__all__ = [
+    "BuildError", "CheckpointError", "ConfigError", "SwarmNfError", "UnknownScenarioError",
+]
 
 
 class SwarmNfError(Exception):
@@ -19,3 +21,7 @@ class UnknownScenarioError(ConfigError):
 
 class CheckpointError(SwarmNfError):
     """A saved learner file is missing, corrupt or of another version."""
+
+
+class BuildError(SwarmNfError, ImportError):
+    """The learner's compiled core is missing or older than its source."""

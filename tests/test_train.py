@@ -1,6 +1,7 @@
 import json
 import math
 
+import numpy as np
 import pytest
 
 from swarm_nf_ros.cli import load_scenario
@@ -61,7 +62,7 @@ def test_paper_d_trains_paper_b_swarm_then_learns_on_from_the_new_starts(tmp_pat
 
     before = FuzzyActorCritic.load(tmp_path / "pretrain" / "learners" / "run_0" / "agent_0.npz")
     after = FuzzyActorCritic.load(tmp_path / "learners" / "run_0" / "agent_0.npz")
-    assert after.v[: len(before.v)] != before.v  # it learned from (1,22)
+    assert not np.array_equal(after.v[: len(before.v)], before.v)  # it learned from (1,22)
 
 
 def test_paper_d_with_learning_off_evaluates_the_saved_learners(tmp_path):
@@ -81,7 +82,7 @@ def test_paper_d_with_learning_off_evaluates_the_saved_learners(tmp_path):
 
     before = FuzzyActorCritic.load(tmp_path / "pretrain" / "learners" / "run_0" / "agent_0.npz")
     after = FuzzyActorCritic.load(tmp_path / "learners" / "run_0" / "agent_0.npz")
-    assert after.v[: len(before.v)] == before.v
+    assert np.array_equal(after.v[: len(before.v)], before.v)
     json.dumps(res)  # results are plain JSON
 
 

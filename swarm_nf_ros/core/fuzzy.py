@@ -3,216 +3,55 @@
 Each input dimension i has a growing list of Gaussian membership functions B_i^s with a fixed
 width sigma. Rules are the Cartesian product of the per-dimension functions, so a net with L_i
 functions in dimension i has K = prod_i L_i rules, and a rule's fitness is the product of its
-memberships (Eq. 2).
+memberships (Eq. 2). The arithmetic is compiled (``_learner.pyx``, class ``FuzzyNet``); this
+module documents it and keeps a naive numpy evaluation of every rule as the reference.
 
-Evaluating all K rules would make every step cost O(K). It need not: a membership more than
-``cutoff_sigmas`` widths from the input is below ``NEGLIGIBLE`` (1e-20), and a rule holding such a
-membership has fitness below 1e-20 while the best rule's is at least F**n (Eq. 3 guarantees an
-input always has a membership >= F in every dimension). Leaving such rules out changes every
-normalised sum (Eq. 4, 5) by less than K * 1e-20 / F**n relative, far below float64's resolution
-of the result, so only the few nearest centres of each dimension are evaluated. The test suite
-checks the window against :meth:`FuzzyNet.dense_activation` to 1e-12.
+The window. Evaluating all K rules would make every step cost O(K). It need not: only the
+functions within ``radius = sigma * sqrt(-2 ln NEGLIGIBLE)`` of the input (9.6 sigma for
+NEGLIGIBLE = 1e-20) are evaluated in each dimension, and a rule is left out when any of its
+memberships is. What that leaves out, as a fraction eps of sum_k phi_k:
 
-The hot path works on Python floats: a window holds one to a few rules, where numpy's per-call
-overhead would cost more than the arithmetic. Activations are memoised per input until the net
-next grows (once covered, an input stays covered, and its window only changes when a function is
-added), which on the grid makes most steps a dictionary look-up.
+* Eq. 3 puts any two centres of a dimension more than d_F = sigma * sqrt(-2 ln F) apart and
+  leaves every input a membership >= F in every dimension, so sum_k phi_k >= F**n.
+* On either side of the input the j-th centre is at least (j - 1) d_F away, so one dimension's
+  memberships sum to at most S = 2 sum_{j>=0} F**(j**2) (2.85 at F = 0.4), and those beyond
+  the radius to at most T = 2 NEGLIGIBLE (1 + e**-13).
+* So eps <= n T S**(n-1) / F**n, whatever K: 71 NEGLIGIBLE = 7e-19 for n = 2 inputs and
+  7200 NEGLIGIBLE = 7e-17 for n = 4 at F = 0.4. V and A_j (Eq. 4, 5) move by at most eps times
+  the spread of the weights involved (max_k |v_k - V|).
+
+eps stays below float64's resolution of 1.1e-16 for both input sizes: the window at 1e-20 is what
+double precision needs, not more (a cut at 1e-16, 8.6 sigma, would allow 7e-15 and 7e-13). The
+test suite checks the window against :func:`dense_activation` to 1e-12.
 """
 
 from __future__ import annotations
 
-import bisect
-import itertools
-import math
 from collections.abc import Sequence
-from typing import NamedTuple
+from typing import TYPE_CHECKING
 
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["NEGLIGIBLE", "Activation", "FuzzyNet"]
+from swarm_nf_ros.core._compiled import learner as _learner
 
-NEGLIGIBLE = 1e-20
-"""Memberships below this are left out of the window (see the module docstring)."""
-_MEMO_LIMIT = 1 << 16
+if TYPE_CHECKING:
+    from swarm_nf_ros.core._learner import NEGLIGIBLE, Activation, FuzzyNet, window_radius
+else:
+    NEGLIGIBLE = _learner.NEGLIGIBLE
+    Activation = _learner.Activation
+    FuzzyNet = _learner.FuzzyNet
+    window_radius = _learner.window_radius
 
-
-class Activation(NamedTuple):
-    """The rules that fire for one input: their ids, fitness phi_k (Eq. 2) and sum_k phi_k."""
-
-    rules: tuple[int, ...]
-    phi: tuple[float, ...]
-    phi_sum: float
+__all__ = ["NEGLIGIBLE", "Activation", "FuzzyNet", "dense_activation", "window_radius"]
 
 
-class FuzzyNet:
-    """Per-dimension Gaussian membership functions and the rules they span (Eq. 1-3)."""
-
-    def __init__(self, n_inputs: int, sigma: float, threshold: float, memo: bool = True) -> None:
-        """``memo``: keep activations of inputs seen since the net last grew (worth it on the
-        grid, where inputs repeat; continuous inputs never do)."""
-        if n_inputs < 1:
-            raise ValueError(f"n_inputs must be >= 1, got {n_inputs}")
-        self.n_inputs = n_inputs
-        self.sigma = sigma
-        self.threshold = threshold
-        self._two_sigma_sq = 2.0 * sigma * sigma
-        self._radius = sigma * math.sqrt(-2.0 * math.log(NEGLIGIBLE))
-        self.centres: list[list[float]] = [[] for _ in range(n_inputs)]
-        """Per dimension, the centres c_i^s in creation order (s is the function's index)."""
-        self._sorted: list[list[float]] = [[] for _ in range(n_inputs)]
-        self._sorted_ids: list[list[int]] = [[] for _ in range(n_inputs)]
-        self.rule_mfs: list[tuple[int, ...]] = []
-        """Rule k's membership function index in each dimension; k is the creation order."""
-        self._rule_of: dict[tuple[int, ...], int] = {}
-        self._grid: list[list[int]] = []
-        """With two inputs, rule k of functions (i, j) as ``_grid[i][j]`` (faster than the dict)."""
-        self._memo: dict[tuple[float, ...], Activation] = {}
-        """Activations of inputs seen since the net last grew; growth clears it."""
-        self._memo_limit = _MEMO_LIMIT if memo else 0
-
-    @property
-    def mf_counts(self) -> list[int]:
-        """L_i for each dimension."""
-        return [len(c) for c in self.centres]
-
-    @property
-    def n_rules(self) -> int:
-        """K = prod_i L_i."""
-        return len(self.rule_mfs)
-
-    def membership(self, dim: int, mf: int, x: float) -> float:
-        """Eq. 1."""
-        d = x - self.centres[dim][mf]
-        return math.exp(-d * d / self._two_sigma_sq)
-
-    def grow(self, x: Sequence[float]) -> int:
-        """Eq. 3: add a function centred on x_i wherever max_s B_i^s(x_i) < F.
-
-        Returns the number of rules created (0 when the net already covers ``x``).
-        """
-        return self.observe(x)[1]
-
-    def activation(self, x: Sequence[float]) -> Activation:
-        """The rules within the window around ``x`` and their fitness (Eq. 1, 2)."""
-        return self._evaluate(x, grow=False)[0]
-
-    def observe(self, x: Sequence[float]) -> tuple[Activation, int]:
-        """Step 2-3 in one pass: grow the net for ``x`` (Eq. 3), then its activation.
-
-        Returns the activation and the number of rules created.
-        """
-        return self._evaluate(x, grow=True)
-
-    def _window(self, dim: int, xi: float) -> tuple[list[tuple[int, float]], float]:
-        """(function index, B_i^s(x_i)) of every function of ``dim`` within the window, and
-        the largest of those memberships (0 for an empty window)."""
-        centres = self._sorted[dim]
-        ids = self._sorted_ids[dim]
-        lo = bisect.bisect_left(centres, xi - self._radius)
-        hi = bisect.bisect_right(centres, xi + self._radius, lo)
-        members = []
-        best = 0.0
-        for j in range(lo, hi):
-            d = xi - centres[j]
-            b = math.exp(-d * d / self._two_sigma_sq)  # Eq. 1
-            members.append((ids[j], b))
-            if b > best:
-                best = b
-        return members, best
-
-    def _add_mf(self, dim: int, centre: float) -> int:
-        self._memo.clear()
-        mf = len(self.centres[dim])
-        self.centres[dim].append(centre)
-        pos = bisect.bisect_left(self._sorted[dim], centre)
-        self._sorted[dim].insert(pos, centre)
-        self._sorted_ids[dim].insert(pos, mf)
-        # A new function makes a rule with every combination of the other dimensions' functions.
-        others = [range(len(c)) if d != dim else (mf,) for d, c in enumerate(self.centres)]
-        before = len(self.rule_mfs)
-        for combo in itertools.product(*others):
-            self._rule_of[combo] = len(self.rule_mfs)
-            self.rule_mfs.append(combo)
-        if self.n_inputs == 2:
-            self._rebuild_grid()
-        return len(self.rule_mfs) - before
-
-    def _rebuild_grid(self) -> None:
-        rows, cols = len(self.centres[0]), len(self.centres[1])
-        rule_of = self._rule_of
-        self._grid = [[rule_of[(i, j)] for j in range(cols)] for i in range(rows)]
-
-    def _evaluate(self, x: Sequence[float], grow: bool) -> tuple[Activation, int]:
-        key = x if type(x) is tuple else tuple(map(float, x))
-        known = self._memo.get(key)
-        if known is not None:
-            # Evaluated since the net last grew: covered (Eq. 3 holds) and unchanged.
-            return known, 0
-        per_dim: list[list[tuple[int, float]]] = []
-        created = 0
-        for dim in range(self.n_inputs):
-            xi = float(key[dim])
-            members, best = self._window(dim, xi)
-            # Eq. 3; the window holds every function with B >= NEGLIGIBLE < F.
-            if grow and best < self.threshold:
-                created += self._add_mf(dim, xi)
-                members, best = self._window(dim, xi)
-            if not members:
-                return Activation((), (), 0.0), created
-            per_dim.append(members)
-        rules: list[int] = []
-        phi: list[float] = []
-        if self.n_inputs == 2:
-            grid = self._grid
-            ids = [j for j, _ in per_dim[1]]
-            memberships = [b for _, b in per_dim[1]]
-            for i, bi in per_dim[0]:
-                row = grid[i]
-                rules.extend([row[j] for j in ids])
-                phi.extend([bi * bj for bj in memberships])  # Eq. 2
-        else:
-            rule_of = self._rule_of
-            for combo in itertools.product(*per_dim):
-                rules.append(rule_of[tuple(mf for mf, _ in combo)])
-                phi.append(math.prod(b for _, b in combo))  # Eq. 2
-        act = Activation(tuple(rules), tuple(phi), sum(phi))
-        if self._memo_limit:
-            if len(self._memo) >= self._memo_limit:
-                self._memo.clear()
-            self._memo[key] = act
-        return act, created
-
-    def dense_activation(self, x: Sequence[float]) -> npt.NDArray[np.float64]:
-        """phi_k(x) of every rule k (Eq. 2), evaluated the naive O(K) way."""
-        phi = np.ones(self.n_rules)
-        mfs = np.asarray(self.rule_mfs, dtype=np.int64).reshape(self.n_rules, self.n_inputs)
-        for dim in range(self.n_inputs):
-            c = np.asarray(self.centres[dim])
-            b = np.exp(-((float(x[dim]) - c) ** 2) / self._two_sigma_sq)
-            phi *= b[mfs[:, dim]]
-        return phi
-
-    def restore(self, centres: Sequence[Sequence[float]], rule_mfs: Sequence[Sequence[int]]) -> None:
-        """Rebuild from saved centres and rule table (see ``FuzzyActorCritic.load``)."""
-        if len(centres) != self.n_inputs:
-            raise ValueError(f"expected {self.n_inputs} centre lists, got {len(centres)}")
-        self.centres = [[float(c) for c in cs] for cs in centres]
-        self._sorted = []
-        self._sorted_ids = []
-        for cs in self.centres:
-            order = sorted(range(len(cs)), key=cs.__getitem__)
-            self._sorted.append([cs[s] for s in order])
-            self._sorted_ids.append(order)
-        self._memo.clear()
-        self.rule_mfs = [tuple(int(s) for s in combo) for combo in rule_mfs]
-        self._rule_of = {combo: k for k, combo in enumerate(self.rule_mfs)}
-        expected = math.prod(len(cs) for cs in self.centres) if self.rule_mfs else 0
-        if len(self._rule_of) != len(self.rule_mfs) or len(self.rule_mfs) != expected:
-            raise ValueError("rule table is not the Cartesian product of the membership functions")
-        if self.n_inputs == 2:
-            try:
-                self._rebuild_grid()
-            except KeyError:
-                raise ValueError("rule table is not the Cartesian product of the membership"
-                                 " functions") from None
+def dense_activation(net: FuzzyNet, x: Sequence[float]) -> npt.NDArray[np.float64]:
+    """phi_k(x) of every rule k of ``net`` (Eq. 1, 2), evaluated the naive O(K) way."""
+    mfs = net.rule_mfs
+    phi = np.ones(net.n_rules)
+    for dim, centres in enumerate(net.centres):
+        c = np.asarray(centres, dtype=np.float64)
+        b = np.exp(-((float(x[dim]) - c) ** 2) / (2.0 * net.sigma * net.sigma))  # Eq. 1
+        phi *= b[mfs[:, dim]]  # Eq. 2
+    return phi

@@ -17,9 +17,8 @@ def _two_rule_learner(normalization="firing"):
     learner.reset([0.0, 0.0])
     learner.reset([1.0, 0.0])
     assert learner.net.n_rules == 2
-    learner.v = [1.0, 3.0]
-    learner.w = [[1.0, 0.0, 0.0, 0.0], [3.0, 0.0, 0.0, 0.0]]
-    learner._w_sums = [4.0, 0.0, 0.0, 0.0]
+    learner.set_weights(v=[1.0, 3.0], w=[[1.0, 0.0, 0.0, 0.0], [3.0, 0.0, 0.0, 0.0]])
+    assert learner.w_sums.tolist() == [4.0, 0.0, 0.0, 0.0]
     return learner
 
 
@@ -27,41 +26,48 @@ def test_eq4_value_is_the_firing_weighted_mean():
     learner = _two_rule_learner()
     act = learner.net.activation([0.5, 0.0])
     assert act.phi == pytest.approx((math.exp(-0.5), math.exp(-0.5)))
-    assert learner.value(act) == pytest.approx(2.0, abs=1e-15)
+    assert learner.value([0.5, 0.0]) == pytest.approx(2.0, abs=1e-15)
 
 
 def test_eq5_firing_normalization_divides_by_sum_phi():
     learner = _two_rule_learner("firing")
-    values = learner.action_values(learner.net.activation([0.5, 0.0]))
+    values = learner.action_values([0.5, 0.0])
     assert values == pytest.approx([2.0, 0.0, 0.0, 0.0], abs=1e-15)
 
 
 def test_eq5_as_printed_divides_by_sum_of_weights():
     learner = _two_rule_learner("weights")
-    values = learner.action_values(learner.net.activation([0.5, 0.0]))
+    values = learner.action_values([0.5, 0.0])
     # (1 * e^-0.5 + 3 * e^-0.5) / (1 + 3); actions with sum_k w_kj = 0 are undefined: 0.
     assert values == pytest.approx([math.exp(-0.5), 0.0, 0.0, 0.0], abs=1e-15)
 
 
+def _one_rule(actor_weights, **config):
+    """One rule at (1, 1): phi = 1 there, so A_j (Eq. 5) is w_0j exactly."""
+    learner = FuzzyActorCritic(LearnerConfig(**config), 2, np.random.default_rng(1))
+    learner.reset([1.0, 1.0])
+    learner.set_weights(w=[actor_weights])
+    return learner
+
+
 def test_eq6_boltzmann_probabilities():
-    learner = FuzzyActorCritic(LearnerConfig(temperature=0.1))
-    p = learner.probabilities([0.0, 0.1, 0.0, 0.0])
+    learner = _one_rule([0.0, 0.1, 0.0, 0.0], temperature=0.1)
+    p = learner.probabilities([1.0, 1.0])
     e = math.e
     assert p == pytest.approx([1 / (3 + e), e / (3 + e), 1 / (3 + e), 1 / (3 + e)])
 
 
 def test_eq6_sampling_follows_the_probabilities():
-    learner = FuzzyActorCritic(LearnerConfig(temperature=0.1), 2, np.random.default_rng(1))
-    learner.reset([1.0, 1.0])
-    learner.w[0] = [0.25, 0.25 + 0.1 * math.log(3.0), 0.25, 0.25]  # action 1 three times as likely
+    learner = _one_rule([0.25, 0.25 + 0.1 * math.log(3.0), 0.25, 0.25], temperature=0.1)
+    p = learner.probabilities([1.0, 1.0])  # action 1 three times as likely
+    assert p == pytest.approx([1 / 6, 3 / 6, 1 / 6, 1 / 6])
     counts = np.bincount([learner.act() for _ in range(6000)], minlength=4)
-    assert counts / 6000 == pytest.approx([1 / 6, 3 / 6, 1 / 6, 1 / 6], abs=0.02)
+    assert counts / 6000 == pytest.approx(p, abs=0.02)
+    assert learner.last_action_probability == pytest.approx(p[learner.last_action_index])
 
 
 def test_greedy_takes_the_largest_action_value():
-    learner = FuzzyActorCritic(LearnerConfig())
-    learner.reset([1.0, 1.0])
-    learner.w[0] = [0.1, 0.2, 0.9, 0.3]
+    learner = _one_rule([0.1, 0.2, 0.9, 0.3])
     assert learner.act(greedy=True) == 2
 
 
@@ -90,7 +96,7 @@ def test_eq12_policy_gradient_scales_the_step_by_one_minus_p():
     cfg = LearnerConfig(actor_update="policy_gradient")
     learner = FuzzyActorCritic(cfg, 2, np.random.default_rng(0))
     learner.reset([1.0, 1.0])
-    learner.w[0] = [0.25, 0.25 + 0.1 * math.log(3.0), 0.25, 0.25]  # P = 1/6, 3/6, 1/6, 1/6
+    learner.set_weights(w=[[0.25, 0.25 + 0.1 * math.log(3.0), 0.25, 0.25]])  # P = 1/6, 3/6, 1/6, 1/6
     a = learner.act()
     p = [1 / 6, 3 / 6, 1 / 6, 1 / 6][a]
     assert learner.last_action_probability == pytest.approx(p)
@@ -110,7 +116,7 @@ def test_eq12_policy_gradient_stops_gaining_once_an_action_is_certain():
     for update in ("printed", "policy_gradient"):
         learner = FuzzyActorCritic(LearnerConfig(actor_update=update), 2, np.random.default_rng(0))
         learner.reset([1.0, 1.0])
-        learner.w[0] = [5.0, 0.0, 0.0, 0.0]  # action 0: P = 1 - 6e-22 at T = 0.1
+        learner.set_weights(w=[[5.0, 0.0, 0.0, 0.0]])  # action 0: P = 1 - 6e-22 at T = 0.1
         assert learner.act() == 0
         learner.update(10.0, (1.0, 1.0), False)  # TD = 10 + 0.9 * 1 - 1 = 9.9
         gains[update] = learner.w[0][0] - 5.0
@@ -133,7 +139,7 @@ def test_no_learning_freezes_weights_but_not_the_net():
     learner.reset([1.0, 1.0])
     learner.act()
     learner.update(-1.0, (2.0, 1.0), False)
-    assert learner.v == [1.0, 1.0] and learner.w[0] == [0.25] * 4
+    assert learner.v.tolist() == [1.0, 1.0] and learner.w[0].tolist() == [0.25] * 4
 
 
 def _trained(steps=300, seed=0):
@@ -152,8 +158,9 @@ def test_save_load_round_trip_continues_identically(tmp_path):
     a = _trained()
     path = a.save(tmp_path / "a.npz")
     b = FuzzyActorCritic.load(path)
-    assert b.v == a.v and b.w == a.w and b.net.centres == a.net.centres
-    assert b.net.rule_mfs == a.net.rule_mfs and b.config == a.config
+    assert np.array_equal(b.v, a.v) and np.array_equal(b.w, a.w)
+    assert np.array_equal(b.w_sums, a.w_sums) and b.net.centres == a.net.centres
+    assert np.array_equal(b.net.rule_mfs, a.net.rule_mfs) and b.config == a.config
     for learner in (a, b):
         learner.reset((3.0, 4.0))
     assert [a.act() for _ in range(50)] == [b.act() for _ in range(50)]

@@ -17,8 +17,7 @@ def _one_rule(values, **config):
         LearnerConfig(actions="combined", **config), 2, np.random.default_rng(0)
     )
     learner.reset([0.0, 0.0])
-    learner.w = [list(values)]
-    learner._w_sums = list(values)
+    learner.set_weights(w=[list(values)])
     return learner
 
 
@@ -46,7 +45,7 @@ def test_eq12_credits_both_directions_by_their_part_of_the_move():
     assert w[UP] == pytest.approx(0.5 + 0.3 * 0.5 / norm, abs=1e-15)
     assert w[RIGHT] == pytest.approx(0.4 + 0.3 * 0.4 / norm, abs=1e-15)
     assert (w[DOWN], w[LEFT]) == (0.1, 0.2)
-    assert learner._w_sums == pytest.approx(w, abs=1e-15)
+    assert learner.w_sums == pytest.approx(w, abs=1e-15)
 
 
 def test_eq12_policy_gradient_scales_each_direction_by_one_minus_its_p():
@@ -95,7 +94,7 @@ def test_the_drawn_direction_follows_eq6():
     for _ in range(n):
         learner.reset([0.0, 0.0])
         learner.act()
-        ups += learner._action == UP  # the direction drawn by Eq. 6
+        ups += learner.last_action_index == UP  # the direction drawn by Eq. 6
     p_up = math.exp(3.0) / (math.exp(3.0) + 3.0)
     assert abs(ups / n - p_up) < 4 * math.sqrt(p_up * (1 - p_up) / n)
 
@@ -108,4 +107,4 @@ def test_actor_bound_keeps_every_weight_within_it():
         learner.update(100.0, [0.0, 0.0], terminal=True)
         learner.reset([0.0, 0.0])
     assert max(max(row) for row in learner.w) == 0.4
-    assert learner.w[0][a] == 0.4 and learner._w_sums == pytest.approx(learner.w[0])
+    assert learner.w[0][a] == 0.4 and learner.w_sums == pytest.approx(learner.w[0])

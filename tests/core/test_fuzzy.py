@@ -5,7 +5,7 @@ import pytest
 
 from swarm_nf_ros.config import LearnerConfig
 from swarm_nf_ros.core.actor_critic import FuzzyActorCritic
-from swarm_nf_ros.core.fuzzy import NEGLIGIBLE, FuzzyNet
+from swarm_nf_ros.core.fuzzy import NEGLIGIBLE, FuzzyNet, dense_activation
 
 
 def test_membership_is_eq1():
@@ -39,7 +39,7 @@ def test_new_function_makes_rules_with_every_function_of_the_other_dimensions():
     net.grow([1.0, 2.0])  # y grows: 1 new rule
     assert net.grow([2.0, 1.0]) == 2  # x grows: a rule with each of the 2 y functions
     assert net.mf_counts == [2, 2]
-    assert sorted(net.rule_mfs) == [(0, 0), (0, 1), (1, 0), (1, 1)]
+    assert sorted(map(tuple, net.rule_mfs.tolist())) == [(0, 0), (0, 1), (1, 0), (1, 1)]
 
 
 def test_the_36_by_36_grid_grows_36_functions_per_dimension_and_1296_rules():
@@ -56,9 +56,9 @@ def _random_learner(rng, n_points, spread, sigma=0.1, normalization="firing"):
     learner = FuzzyActorCritic(cfg, 2, np.random.default_rng(0))
     for x in rng.uniform(1, spread, size=(n_points, 2)):
         learner.reset(x)
-    learner.v = list(rng.uniform(-100, 100, learner.net.n_rules))
-    learner.w = [list(row) for row in rng.uniform(-50, 50, (learner.net.n_rules, 4))]
-    learner._w_sums = list(np.sum(learner.w, axis=0))
+    learner.set_weights(
+        v=rng.uniform(-100, 100, learner.net.n_rules), w=rng.uniform(-50, 50, (learner.net.n_rules, 4))
+    )
     return learner
 
 
@@ -69,16 +69,12 @@ def test_window_equals_dense_sum_over_all_rules(normalization, n_points, spread,
     learner = _random_learner(rng, n_points, spread, sigma, normalization)
     assert learner.net.n_rules >= 4
     for x in rng.uniform(1, spread, size=(200, 2)):
-        learner.net.grow(x)
-        if learner.net.n_rules != len(learner.v):  # keep weights in step with new rules
-            extra = learner.net.n_rules - len(learner.v)
-            learner.v += [1.0] * extra
-            learner.w += [[0.25] * 4 for _ in range(extra)]
-            learner._w_sums = list(np.sum(learner.w, axis=0))
-        act = learner.net.activation(x)
+        learner.net.grow(x)  # new rules get the initial weights when next evaluated
+        value = learner.value(x)
+        assert len(learner.v) == learner.net.n_rules
         dense_v, dense_a = learner.dense_value_and_actions(x)
-        assert abs(learner.value(act) - dense_v) <= 1e-12 * max(1.0, abs(dense_v))
-        for a, d in zip(learner.action_values(act), dense_a):
+        assert abs(value - dense_v) <= 1e-12 * max(1.0, abs(dense_v))
+        for a, d in zip(learner.action_values(x), dense_a):
             assert abs(a - d) <= 1e-12 * max(1.0, abs(d))
 
 
@@ -90,7 +86,7 @@ def test_window_leaves_out_only_negligible_rules():
     x = [10.05, 20.02]
     net.grow(x)
     act = net.activation(x)
-    dense = net.dense_activation(x)
+    dense = dense_activation(net, x)
     outside = np.delete(dense, list(act.rules))
     assert outside.max(initial=0.0) < NEGLIGIBLE
     np.testing.assert_allclose(dense[list(act.rules)], act.phi, rtol=0, atol=1e-15)

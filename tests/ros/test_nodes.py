@@ -1,5 +1,6 @@
 """World and agents spun in-process, each test on its own Context and domain id."""
 
+import numpy as np
 import pytest
 import rclpy
 from rclpy.context import Context
@@ -37,7 +38,8 @@ def test_lockstep_episodes_match_the_headless_runner(domain_id):
         steps, learners = _headless_steps("paper-b-swarm", 4, 3, overrides)
         assert [r["steps"] for r in run.world.records] == steps
         for node, learner in zip(run.agents, learners):
-            assert node.learner.v == learner.v and node.learner.w == learner.w
+            assert np.array_equal(node.learner.v, learner.v)
+            assert np.array_equal(node.learner.w, learner.w)
             assert node.episodes_done == 4
     finally:
         run.close()
@@ -144,7 +146,7 @@ def test_checkpoint_and_resume_from(domain_id, tmp_path):
     )
     try:
         assert run.spin(timeout_s=30)
-        trained_v = list(run.agents[0].learner.v)
+        trained_v = run.agents[0].learner.v.tolist()
     finally:
         run.close()
     context = Context()
@@ -155,7 +157,7 @@ def test_checkpoint_and_resume_from(domain_id, tmp_path):
             parameter_overrides=[Parameter("resume_from", value=str(ckpt)),
                                  Parameter("learning", value=False)],
         )
-        assert node.learner.v == trained_v and node.learner.learning is False
+        assert node.learner.v.tolist() == trained_v and node.learner.learning is False
         node.destroy_node()
     finally:
         rclpy.try_shutdown(context=context)
