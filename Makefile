@@ -4,8 +4,8 @@ PYTHON ?= python3.11
 VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-stamp
-# The learner's arithmetic is compiled (swarm_nf_ros/core/_learner.pyx): `pip install -e` builds
-# it, and this rebuilds it in place whenever the source changes.
+# The learner and the world step are compiled (swarm_nf_ros/*/_*.pyx): `pip install -e` builds
+# them, and this rebuilds them in place whenever a source changes.
 BUILT := $(VENV)/.learner-built
 STAMP_TIME := $(shell date +%Y%m%d-%H%M%S)
 
@@ -17,7 +17,7 @@ $(STAMP): setup.py setup.cfg package.xml pyproject.toml
 	$(PY) -m pip install --quiet -e '.[ros,test,build]'
 	touch $(STAMP) $(BUILT)
 
-$(BUILT): $(STAMP) swarm_nf_ros/core/_learner.pyx
+$(BUILT): $(STAMP) swarm_nf_ros/core/_learner.pyx swarm_nf_ros/world/_physics.pyx
 	$(PY) setup.py --quiet build_ext --inplace
 	touch $(BUILT)
 
@@ -55,4 +55,4 @@ bench: $(BUILT)
 	$(PY) benchmarks/bench_ros.py
 
 clean:
-	rm -rf $(VENV) build *.egg-info swarm_nf_ros/core/_learner.c swarm_nf_ros/core/_learner.*.so
+	rm -rf $(VENV) build *.egg-info swarm_nf_ros/*/_*.c swarm_nf_ros/*/_*.so

@@ -7,25 +7,31 @@ from setuptools import Extension, find_packages, setup
 
 package_name = "swarm_nf_ros"
 
-_KERNEL = f"{package_name}/core/_learner.pyx"
-_KERNEL_SHA256 = hashlib.sha256((Path(__file__).parent / _KERNEL).read_bytes()).hexdigest()
 
-learner_extension = Extension(
-    f"{package_name}.core._learner",
-    [_KERNEL],
-    include_dirs=[numpy.get_include()],  # numpy/random/bitgen.h: Eq. 6 draws from the Generator
-    define_macros=[("SWARM_NF_SOURCE_SHA256", f'"{_KERNEL_SHA256}"')],
-    # No fused multiply-add and no reassociation, whatever CFLAGS say: the learner's numbers are
-    # the same on every machine and the same as the equations' left-to-right sums.
-    extra_compile_args=["-O2", "-ffp-contract=off", "-fno-fast-math"],
-)
+def _compiled(module: str) -> Extension:
+    """One compiled module; its build records the SHA-256 of its source (swarm_nf_ros/_compiled.py
+    refuses a build older than the source)."""
+    source = f"{package_name}/{module.replace('.', '/')}.pyx"
+    digest = hashlib.sha256((Path(__file__).parent / source).read_bytes()).hexdigest()
+    return Extension(
+        f"{package_name}.{module}",
+        [source],
+        include_dirs=[numpy.get_include()],  # numpy/random/bitgen.h: Eq. 6 draws from the Generator
+        define_macros=[("SWARM_NF_SOURCE_SHA256", f'"{digest}"')],
+        # No fused multiply-add and no reassociation, whatever CFLAGS say: the numbers are the same
+        # on every machine and the same as the equations' left-to-right sums.
+        extra_compile_args=["-O2", "-ffp-contract=off", "-fno-fast-math"],
+    )
+
 
 setup(
     name=package_name,
     version="0.1.0",
     packages=find_packages(include=[package_name, f"{package_name}.*"]),
-    package_data={package_name: ["py.typed", "ros/data/*.xml", "core/*.pyi"]},
-    ext_modules=cythonize([learner_extension], language_level=3, quiet=True),
+    package_data={package_name: ["py.typed", "ros/data/*.xml", "core/*.pyi", "world/*.pyi"]},
+    ext_modules=cythonize(
+        [_compiled("core._learner"), _compiled("world._physics")], language_level=3, quiet=True
+    ),
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{package_name}"]),
         (f"share/{package_name}", ["package.xml"]),

@@ -1,183 +1,257 @@
-"""Speed of the learning core, as figures measured in one run.
+"""Speed of the learning core and the headless runner, optionally against another revision.
 
-1. Cost of one learner step (act + update, Eq. 1-12) at rule counts from 10 to 3000, windowed
-   (what the code does) next to a naive evaluation of every rule (numpy, O(K)); the ratio of the
-   3000-rule cost to the 10-rule cost says whether a step is flat in K.
-   The same for the continuous learner (Section 3.2: sigma 0.5, combined moves, Eq. 7-9), whose
-   window holds every rule within 9.6 sigma of the input in each dimension: its cost grows until
-   the net is wider than the window (about 14 x 14 rules) and is flat from there on.
-2. Agent-steps/s of the learner alone, and of whole episodes in the grid world.
-3. Optionally (``--paper-a``) the wall time of the full paper-a reproduction, 10 runs x 2000
-   trials over all cores.
+    python benchmarks/bench_core.py                       # this checkout only
+    python benchmarks/bench_core.py --against 39461dc     # and the same benchmarks on REV
+    python benchmarks/bench_core.py --against 39461dc --full   # plus the 10 x 2000 presets
 
-    python benchmarks/bench_core.py [--paper-a] [--steps N]
+Every figure is measured by the same code on both sides: each runs in a fresh interpreter that
+imports ``swarm_nf_ros`` from this checkout or from a ``git worktree`` of REV (built in place if
+it has compiled parts), one after the other and alternating, ``--repeats`` times; the best of the
+repeats is printed with the ratio REV / this checkout (above 1: this checkout is faster). Single
+timings on a shared machine vary by 10-40%; the interleaving keeps both sides under the same load.
+
+Figures:
+
+* learner step: one ``act`` + ``update`` (Eq. 1-12) on a net of 9, 400 and 3025 rules. Grid:
+  Table I, a walk over the cells (inputs repeat). Continuous: the Section 3.2 learner (sigma 0.5,
+  combined moves), membership functions 0.7 apart, unit moves in random directions (no growth
+  while timing); the mean number of rules in the window is printed beside it.
+* paper-a: one run of 2000 trials, one process.
+* paper-II-swarm: 2 runs x 300 trials over the cores.
+* with ``--full``: paper-a and paper-II-swarm, 10 runs x 2000 trials over the cores.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import os
+import shutil
+import subprocess
 import sys
+import tempfile
 import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
 
-import numpy as np
+HERE = Path(__file__).resolve().parents[1]
 
-from swarm_nf_ros.config import LearnerConfig
-from swarm_nf_ros.core.actor_critic import FuzzyActorCritic
-from swarm_nf_ros.scenarios import get_scenario
-from swarm_nf_ros.train import make_run, run_episode, train
+# --- the benchmarks (run inside a worker, against whichever swarm_nf_ros it imported) ---------
 
 
-def _learner_with_rules(k: int, seed: int = 0) -> tuple[FuzzyActorCritic, int]:
-    """A learner whose net covers an L x L grid of cells, L = round(sqrt(k))."""
+def _grid_learner(k: int) -> tuple[Any, list[tuple[float, float]]]:
+    import numpy as np
+
+    from swarm_nf_ros.config import LearnerConfig
+    from swarm_nf_ros.core.actor_critic import FuzzyActorCritic
+
     side = max(2, round(math.sqrt(k)))
-    learner = FuzzyActorCritic(LearnerConfig(), 2, np.random.default_rng(seed))
+    learner = FuzzyActorCritic(LearnerConfig(), 2, np.random.default_rng(0))
     for x in range(1, side + 1):
         for y in range(1, side + 1):
             learner.reset((float(x), float(y)))
-    return learner, side
+    rng = np.random.default_rng(1)
+    moves = ((0, 1), (0, -1), (-1, 0), (1, 0))
+    px = py = side // 2 or 1
+    path = []
+    for m in rng.integers(0, 4, 40_000):
+        px = min(max(px + moves[m][0], 1), side)
+        py = min(max(py + moves[m][1], 1), side)
+        path.append((float(px), float(py)))
+    return learner, path
 
 
-def _walk(side: int, n: int, seed: int) -> list[tuple[float, float]]:
-    rng = np.random.default_rng(seed)
-    moves = np.array([(0, 1), (0, -1), (-1, 0), (1, 0)])
-    pos = np.array([side // 2, side // 2])
-    out = []
-    for m in rng.integers(0, 4, n):
-        pos = np.clip(pos + moves[m], 1, side)
-        out.append((float(pos[0]), float(pos[1])))
-    return out
+def _continuous_learner(k: int) -> tuple[Any, list[tuple[float, float]]]:
+    import numpy as np
 
-
-def windowed_step_cost(k: int, steps: int, jitter: float = 0.0) -> tuple[int, float]:
-    """``jitter`` > 0 moves every input off the grid by up to that much (still covered, so the
-    net does not grow): each input is new, and no step is served from the memo."""
-    learner, side = _learner_with_rules(k)
-    path = _walk(side, steps, 1)
-    if jitter:
-        noise = np.random.default_rng(3).uniform(-jitter, jitter, (len(path), 2))
-        path = [(x + float(dx), y + float(dy)) for (x, y), (dx, dy) in zip(path, noise)]
-    learner.reset(path[0])
-    t0 = time.perf_counter()
-    for x in path[1:]:
-        learner.act()
-        learner.update(0.0, x, False)
-    return learner.net.n_rules, (time.perf_counter() - t0) / (len(path) - 1)
-
-
-def continuous_step_cost(k: int, steps: int, seed: int = 0) -> tuple[int, float]:
-    """One continuous learner step (Table II preset) on a net of about ``k`` rules: membership
-    functions 0.7 apart (just over the growth distance at sigma 0.5, F 0.4) on a square, and a
-    walk of unit moves in random directions inside it (no growth while timing)."""
+    from swarm_nf_ros.core.actor_critic import FuzzyActorCritic
     from swarm_nf_ros.scenarios import TABLE_II
 
     side = max(2, round(math.sqrt(k)))
-    spacing = 0.7
-    learner = FuzzyActorCritic(TABLE_II, 2, np.random.default_rng(seed))
+    spacing = 0.7  # just over the growth distance at sigma 0.5, F 0.4
+    learner = FuzzyActorCritic(TABLE_II, 2, np.random.default_rng(0))
     for i in range(side):
         learner.reset((i * spacing, i * spacing))
     extent = (side - 1) * spacing
-    rng = np.random.default_rng(seed + 1)
-    pos = np.array([extent / 2, extent / 2])
+    rng = np.random.default_rng(1)
+    px = py = extent / 2
     path = []
-    for angle in rng.uniform(0, 2 * math.pi, steps):
-        pos = np.clip(pos + (math.cos(angle), math.sin(angle)), 0.0, extent)
-        path.append((float(pos[0]), float(pos[1])))
-    learner.reset(path[0])
+    for angle in rng.uniform(0, 2 * math.pi, 10_000):
+        px = min(max(px + math.cos(angle), 0.0), extent)
+        py = min(max(py + math.sin(angle), 0.0), extent)
+        path.append((px, py))
+    return learner, path
+
+
+def bench_learner(space: str, k: int) -> dict[str, float]:
+    learner, path = (_grid_learner if space == "grid" else _continuous_learner)(k)
     rules = learner.net.n_rules
+    window = sum(len(learner.net.activation(x).rules) for x in path[:500]) / 500
+    learner.reset(path[0])
+    act, update = learner.act, learner.update
     t0 = time.perf_counter()
     for x in path[1:]:
-        learner.act()
-        learner.update(0.0, x, False)
+        act()
+        update(0.0, x, False)
+    dt = time.perf_counter() - t0
     assert learner.net.n_rules == rules, "the net grew while timing"
-    return rules, (time.perf_counter() - t0) / (len(path) - 1)
+    return {"us": dt / (len(path) - 1) * 1e6, "rules": rules, "window": window}
 
 
-def naive_step_cost(k: int, steps: int) -> float:
-    """The same steps with Eq. 2, 4, 5, 11, 12 summed over every rule."""
-    learner, side = _learner_with_rules(k)
-    cfg = learner.config
-    net = learner.net
-    v = np.asarray(learner.v)
-    w = np.asarray(learner.w)
-    rng = np.random.default_rng(2)
-    path = _walk(side, steps, 1)
-    phi = net.dense_activation(path[0])
+def _scenario(name: str, runs: int, episodes: int) -> Any:
+    from swarm_nf_ros.config import apply_overrides, parse_override
+    from swarm_nf_ros.scenarios import get_scenario
+
+    return apply_overrides(
+        get_scenario(name),
+        [parse_override(f"experiment.runs={runs}"), parse_override(f"experiment.episodes={episodes}")],
+    )
+
+
+def bench_run(name: str, runs: int, episodes: int) -> dict[str, float]:
+    from swarm_nf_ros.train import train, train_run
+
+    scenario = _scenario(name, runs, episodes)
     t0 = time.perf_counter()
-    for x in path[1:]:
-        a_vals = (w.T @ phi) / phi.sum()  # Eq. 5
-        e = np.exp((a_vals - a_vals.max()) / cfg.temperature)  # Eq. 6
-        action = int(np.searchsorted(np.cumsum(e), rng.random() * e.sum()))
-        phi_next = net.dense_activation(x)
-        td = cfg.gamma * (v @ phi_next) / phi_next.sum() - (v @ phi) / phi.sum()  # Eq. 10
-        v += cfg.beta_v * td * phi  # Eq. 11
-        w[:, min(action, 3)] += cfg.beta_w * td * phi  # Eq. 12
-        phi = phi_next
-    return (time.perf_counter() - t0) / (len(path) - 1)
+    if runs == 1:
+        records = [train_run(scenario, 0)]
+    else:
+        records = train(scenario)["runs"]
+    dt = time.perf_counter() - t0
+    agent_steps = sum(sum(r["episode_steps"]) for r in records) * scenario.world.n_agents
+    return {"s": dt, "agent_steps": agent_steps, "us_per_agent_step": dt / agent_steps * 1e6}
+
+
+BENCHMARKS: dict[str, tuple[str, Callable[[], dict[str, float]]]] = {
+    f"learner-{space}-{k}": (f"learner step, {space}, {k} rules (us)",
+                             lambda space=space, k=k: bench_learner(space, k))
+    for space in ("grid", "continuous") for k in (9, 400, 3025)
+}
+BENCHMARKS["paper-a-1x2000"] = ("paper-a, 1 run x 2000 trials (s)", lambda: bench_run("paper-a", 1, 2000))
+BENCHMARKS["paper-II-swarm-2x300"] = (
+    "paper-II-swarm, 2 runs x 300 trials (s)", lambda: bench_run("paper-II-swarm", 2, 300)
+)
+FULL = {
+    "paper-a-10x2000": ("paper-a, 10 runs x 2000 trials (s)", lambda: bench_run("paper-a", 10, 2000)),
+    "paper-II-swarm-10x2000": (
+        "paper-II-swarm, 10 runs x 2000 trials (s)", lambda: bench_run("paper-II-swarm", 10, 2000)
+    ),
+}
+BENCHMARKS.update(FULL)
+
+
+def _headline(name: str, result: dict[str, float]) -> float:
+    return result["us"] if name.startswith("learner") else result["s"]
+
+
+# --- the driver -------------------------------------------------------------------------------
+
+
+def _worker(name: str, source: str) -> int:
+    sys.path.insert(0, source)
+    import swarm_nf_ros
+
+    where = Path(swarm_nf_ros.__file__).resolve()
+    if not where.is_relative_to(Path(source).resolve()):
+        raise SystemExit(f"ERROR: imported swarm_nf_ros from {where}, not from {source}")
+    print(json.dumps(BENCHMARKS[name][1]()))
+    return 0
+
+
+def _run_worker(name: str, source: Path) -> dict[str, float]:
+    env = dict(os.environ, PYTHONPATH=str(source), PYTHONDONTWRITEBYTECODE="1")
+    out = subprocess.run(
+        [sys.executable, __file__, "--worker", name, "--source", str(source)],
+        env=env, capture_output=True, text=True, check=False,
+    )
+    if out.returncode != 0:
+        raise SystemExit(f"ERROR: {name} on {source} failed:\n{out.stderr.strip()}")
+    return dict(json.loads(out.stdout.strip().splitlines()[-1]))
+
+
+def _worktree(rev: str, root: Path) -> tuple[Path, str]:
+    sha = subprocess.run(
+        ["git", "-C", str(HERE), "rev-parse", "--short", rev], capture_output=True, text=True
+    )
+    if sha.returncode != 0:
+        raise SystemExit(f"ERROR: --against {rev}: not a revision of {HERE}")
+    short = sha.stdout.strip()
+    tree = root / f"rev-{short}"
+    subprocess.run(
+        ["git", "-C", str(HERE), "worktree", "add", "--detach", "--quiet", str(tree), short],
+        check=True,
+    )
+    if (tree / "swarm_nf_ros" / "core" / "_learner.pyx").exists():
+        subprocess.run(
+            [sys.executable, "setup.py", "--quiet", "build_ext", "--inplace"],
+            cwd=tree, check=True, capture_output=True,
+        )
+    return tree, short
+
+
+def _fmt(name: str, result: dict[str, float]) -> str:
+    value = _headline(name, result)
+    text = f"{value:.3f}" if value < 100 else f"{value:.1f}"
+    if "window" in result:
+        text += f" [{result['window']:.0f} in window]"
+    return text
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--steps", type=int, default=20_000, help="steps per measurement")
-    parser.add_argument("--repeats", type=int, default=5, help="repeats; the best is shown")
-    parser.add_argument("--paper-a", action="store_true", help="also time paper-a 10 x 2000")
+    parser.add_argument("--against", metavar="REV", help="also run every benchmark on REV")
+    parser.add_argument("--repeats", type=int, default=3, help="runs per figure and side")
+    parser.add_argument("--full", action="store_true", help="also the 10 x 2000 presets")
+    parser.add_argument("--only", nargs="*", help="just these figures (names as in the table)")
+    parser.add_argument("--worker", help=argparse.SUPPRESS)
+    parser.add_argument("--source", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
+    if args.worker:
+        return _worker(args.worker, args.source)
 
-    print(f"python {sys.version.split()[0]}, numpy {np.__version__}, {os.cpu_count()} cores")
-    print("\n1. cost of one learner step (act + update) against the rule count")
-    print("(windowed: as on the grid, inputs repeat; new inputs: every input off-grid and unseen,"
-          " so the window is evaluated each step)")
-    print(f"{'rules':>7} {'windowed us':>12} {'new inputs us':>14} {'naive us':>10} "
-          f"{'naive/windowed':>15}")
-    costs = {}
-    fresh_costs = {}
-    for k in (10, 30, 100, 300, 1000, 3000):
-        # Best of several interleaved repeats: the figure least disturbed by other load.
-        runs = [windowed_step_cost(k, args.steps) for _ in range(args.repeats)]
-        rules, cost = runs[0][0], min(c for _, c in runs)
-        fresh = min(windowed_step_cost(k, args.steps, 0.05)[1] for _ in range(args.repeats))
-        naive = min(naive_step_cost(k, max(1000, args.steps // 20)) for _ in range(args.repeats))
-        costs[k] = cost
-        fresh_costs[k] = fresh
-        print(f"{rules:>7} {cost * 1e6:>12.2f} {fresh * 1e6:>14.2f} {naive * 1e6:>10.2f} "
-              f"{naive / cost:>15.1f}")
-    print(f"windowed cost ratio, 3000 rules / 10 rules: {costs[3000] / costs[10]:.2f}"
-          f" (new inputs: {fresh_costs[3000] / fresh_costs[10]:.2f}; target <= 1.2)")
-
-    print("\ncontinuous learner (Table II preset: sigma 0.5, combined moves, Eq. 7-9)")
-    print(f"{'rules':>7} {'us per step':>12}")
-    ccosts = {}
-    for k in (9, 100, 400, 1000, 2500, 3025):
-        runs = [continuous_step_cost(k, max(2000, args.steps // 4)) for _ in range(args.repeats)]
-        rules, cost = runs[0][0], min(c for _, c in runs)
-        ccosts[k] = cost
-        print(f"{rules:>7} {cost * 1e6:>12.2f}")
-    print(f"continuous cost ratio, 3025 rules / 400 rules: {ccosts[3025] / ccosts[400]:.2f}"
-          f" (flat once the net is wider than the window); 3025 / 9: "
-          f"{ccosts[3025] / ccosts[9]:.1f}")
-
-    print("\n2. throughput")
-    _, cost = windowed_step_cost(1296, args.steps)
-    print(f"learner alone (1296 rules): {1 / cost:,.0f} agent-steps/s")
-    scenario = get_scenario("paper-a")
-    env, learners = make_run(scenario, 0)
-    t0 = time.perf_counter()
-    total = 0
-    for _ in range(200):
-        total += run_episode(env, learners).steps
-    dt = time.perf_counter() - t0
-    print(f"paper-a episodes 1-200 in the grid world: {total / dt:,.0f} agent-steps/s "
-          f"({total} steps, {dt:.2f} s)")
-
-    if args.paper_a:
-        print("\n3. the full paper-a reproduction (10 runs x 2000 trials, all cores)")
-        t0 = time.perf_counter()
-        res = train(scenario)
-        dt = time.perf_counter() - t0
-        steps = sum(sum(r["episode_steps"]) for r in res["runs"])
-        print(f"wall {dt:.1f} s (target <= 30 s), {steps:,} agent-steps, "
-              f"greedy routes {res['summary']['greedy_last_arrival']}")
+    names = [n for n in BENCHMARKS if args.full or n not in FULL]
+    if args.only:
+        unknown = sorted(set(args.only) - set(BENCHMARKS))
+        if unknown:
+            raise SystemExit(f"ERROR: --only {unknown[0]}: unknown (known: {', '.join(BENCHMARKS)})")
+        names = [n for n in BENCHMARKS if n in args.only]
+    head = subprocess.run(["git", "-C", str(HERE), "rev-parse", "--short", "HEAD"],
+                          capture_output=True, text=True).stdout.strip() or "?"
+    dirty = subprocess.run(["git", "-C", str(HERE), "status", "--porcelain", "--untracked-files=no"],
+                           capture_output=True, text=True).stdout.strip()
+    here = f"{head}{'+changes' if dirty else ''}"
+    print(f"python {sys.version.split()[0]}, {os.cpu_count()} cores, best of {args.repeats} "
+          f"interleaved runs per figure")
+    tmp = Path(tempfile.mkdtemp(prefix="bench_core-"))
+    tree: Path | None = None
+    try:
+        sides: list[tuple[str, Path]] = [(here, HERE)]
+        if args.against:
+            tree, short = _worktree(args.against, tmp)
+            sides = [(short, tree), (here, HERE)]
+        header = f"{'figure':<44}" + "".join(f"{label:>26}" for label, _ in sides)
+        print(header + (f"{'ratio':>8}" if len(sides) == 2 else ""))
+        for name in names:
+            best: dict[str, dict[str, float]] = {}
+            for _ in range(args.repeats):
+                for label, source in sides:
+                    result = _run_worker(name, source)
+                    if label not in best or _headline(name, result) < _headline(name, best[label]):
+                        best[label] = result
+            line = f"{BENCHMARKS[name][0]:<44}" + "".join(
+                f"{_fmt(name, best[label]):>26}" for label, _ in sides
+            )
+            if len(sides) == 2:
+                old, new = (_headline(name, best[label]) for label, _ in sides)
+                line += f"{old / new:>8.2f}"
+            print(line, flush=True)
+    finally:
+        if tree is not None:
+            subprocess.run(["git", "-C", str(HERE), "worktree", "remove", "--force", str(tree)],
+                           check=False)
+        shutil.rmtree(tmp, ignore_errors=True)
     return 0
 
 

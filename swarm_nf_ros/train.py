@@ -115,15 +115,18 @@ def run_episode(
     names = env.possible_agents
     index = {a: i for i, a in enumerate(names)}
     cfg = learners[0].config
+    positions = env.positions
+    own_position = cfg.inputs == "position"
 
-    def inputs(i: int) -> tuple[float, ...]:
-        if cfg.inputs == "position":
-            return env.positions[names[i]]
-        poses = [env.positions[a] for a in names]
-        return observe(cfg.inputs, cfg.neighbour_clip, poses, i)
+    def inputs(a: str) -> tuple[float, ...]:
+        if own_position:
+            return positions[a]
+        return observe(cfg.inputs, cfg.neighbour_clip, [positions[b] for b in names], index[a])
 
+    act = {a: learners[index[a]].act for a in names}
+    update = {a: learners[index[a]].update for a in names}
     for a in names:
-        learners[index[a]].reset(inputs(index[a]))
+        learners[index[a]].reset(inputs(a))
     route = [[obs[a]] for a in names] if record_route else None
     arrivals: list[int | None] = [None] * len(names)
     rewards = [0.0] * len(names)
@@ -132,7 +135,7 @@ def run_episode(
     after = in_band_after = agent_steps = agent_in_band = 0
     while env.agents:
         travelling = env.agents
-        actions: dict[str, Action] = {a: learners[index[a]].act(greedy) for a in travelling}
+        actions: dict[str, Action] = {a: act[a](greedy) for a in travelling}
         obs, rew, term, _trunc, info = env.step(actions)
         if len(travelling) > 1:
             together += 1
@@ -145,9 +148,10 @@ def run_episode(
             agent_steps += len(travelling)
             agent_in_band += sum(bool(info[a].in_band) for a in travelling)
         for a, x in obs.items():
+            r = rew[a]
+            update[a](r, x if own_position else inputs(a), term[a])
             i = index[a]
-            learners[i].update(rew[a], inputs(i), term[a])
-            rewards[i] += rew[a]
+            rewards[i] += r
             if term[a]:
                 arrivals[i] = env.step_count
             if route is not None:

@@ -35,7 +35,9 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from swarm_nf_ros.config import LearnerConfig, from_mapping, to_mapping
-from swarm_nf_ros.core._compiled import learner as _learner
+from swarm_nf_ros._compiled import load
+
+_learner = load("core._learner")
 from swarm_nf_ros.core.fuzzy import dense_activation
 from swarm_nf_ros.errors import CheckpointError, ConfigError
 

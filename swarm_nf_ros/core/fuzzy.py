@@ -33,7 +33,9 @@ from typing import TYPE_CHECKING
 import numpy as np
 import numpy.typing as npt
 
-from swarm_nf_ros.core._compiled import learner as _learner
+from swarm_nf_ros._compiled import load
+
+_learner = load("core._learner")
 
 if TYPE_CHECKING:
     from swarm_nf_ros.core._learner import NEGLIGIBLE, Activation, FuzzyNet, window_radius

@@ -1,7 +1,9 @@
 """What the grid and the continuous arena share: the ParallelEnv shape, the episode, and the
 rewards of Table I / Table II with the swarm terms of Eq. 13-15.
 
-A subclass says how agents move (:meth:`SwarmWorld._move`); everything after the moves is here:
+The grid (grid.py) and the continuous arena (continuous.py) state how agents move; what follows
+the moves is stated here. The step itself is compiled (``_physics.pyx``, class ``Physics``), the
+one implementation of these rules; this class gives it the ParallelEnv API.
 
 * An agent entering a goal area gets r_goal and arrives: its episode ends, it leaves the arena
   (it blocks nobody and counts in nobody's swarm distance) and waits for the others.
@@ -29,14 +31,19 @@ A subclass says how agents move (:meth:`SwarmWorld._move`); everything after the
 
 from __future__ import annotations
 
-import math
-from typing import Any, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 
+from swarm_nf_ros._compiled import load
 from swarm_nf_ros.config import RewardConfig, WorldConfig
 
-__all__ = ["Action", "Moves", "Position", "StepInfo", "SwarmWorld"]
+if TYPE_CHECKING:
+    from swarm_nf_ros.world._physics import Physics
+else:
+    Physics = load("world._physics").Physics
+
+__all__ = ["Action", "Position", "StepInfo", "SwarmWorld"]
 
 Position = tuple[float, float]
 Action = int | tuple[float, float] | None
@@ -52,21 +59,6 @@ class StepInfo(NamedTuple):
     """Eq. 14 for this agent's nearest neighbour; None when no swarm term applied."""
     corner: bool = False
     """The crash was into a corner (Table II's r_c)."""
-
-
-class Moves(NamedTuple):
-    """The outcome of every travelling agent's move in one step."""
-
-    targets: dict[str, Position]
-    """Where agents that moved are now (crashed or staying agents are absent)."""
-    crashed: set[str]
-    corner: set[str]
-    """Of the crashed, those that hit a corner."""
-    arrived: set[str]
-
-
-_Band = tuple[bool, float] | None
-"""(in band, D) of an agent among others; None when it is alone."""
 
 
 class SwarmWorld:
@@ -85,49 +77,41 @@ class SwarmWorld:
         if rewards.swarm and rewards.swarm_rule == "shaping" and shaping_gamma is None:
             raise ValueError("swarm_rule shaping needs gamma or rewards.shaping_gamma")
         self.shaping_gamma = 1.0 if shaping_gamma is None else float(shaping_gamma)
-        self._band_before: dict[str, _Band] = {}
-        """Per travelling agent, its band state among the agents travelling before the next
-        step. Used by ``transition`` and ``shaping``."""
-        self._visited: dict[str, set[tuple[float, float]]] = {}
-        """Per agent, the cells it has been in this episode. Used by ``new_cell``."""
+        self._physics = Physics(world, rewards, self.shaping_gamma)
         self.possible_agents = [f"agent_{i}" for i in range(world.n_agents)]
+        self._index = {a: i for i, a in enumerate(self.possible_agents)}
         self.agents: list[str] = []
+        """The agents still travelling in this episode."""
         self.positions: dict[str, Position] = {}
         self.step_count = 0
-        self.np_random = np.random.default_rng()
         self.swarm_in_band = False
         """After a step: every travelling agent's nearest neighbour was within the band."""
-
-    # --- what a subclass provides -----------------------------------------------------------
-
-    def _move(self, actions: dict[str, Action]) -> Moves:
-        raise NotImplementedError
-
-    def _cell(self, p: Position) -> tuple[float, float]:
-        """The cell ``p`` lies in, for ``swarm_rule: new_cell``."""
-        return p
 
     def shortest_steps(self) -> list[int]:
         """Per agent, the fewest moves from its start into a goal area (walls only)."""
         raise NotImplementedError
+
+    def nearest_distance(self, agent: str, among: list[str]) -> float | None:
+        """D of Eq. 13 to ``agent``'s nearest other agent in ``among``; None if alone."""
+        index = self._index
+        return self._physics.nearest_distance(index[agent], [index[a] for a in among])
 
     # --- ParallelEnv API --------------------------------------------------------------------
 
     def reset(
         self, seed: int | np.random.SeedSequence | None = None, options: dict[str, Any] | None = None
     ) -> tuple[dict[str, Position], dict[str, dict[str, Any]]]:
-        """Put every agent on its start. ``seed`` reseeds the world's own generator."""
-        if seed is not None:
-            self.np_random = np.random.default_rng(seed)
+        """Put every agent on its start (``options["starts"]`` replaces the configured ones).
+        The worlds draw no random numbers: ``seed`` is accepted for the ParallelEnv API."""
         starts = (options or {}).get("starts") or self.world.starts
         if len(starts) != len(self.possible_agents):
             raise ValueError(f"expected {len(self.possible_agents)} starts, got {len(starts)}")
+        physics = self._physics
+        physics.reset(starts)
         self.agents = list(self.possible_agents)
-        self.positions = {a: (float(x), float(y)) for a, (x, y) in zip(self.agents, starts)}
+        self.positions = {a: physics.position(i) for i, a in enumerate(self.agents)}
         self.step_count = 0
-        self.swarm_in_band = self._all_in_band(self.agents)
-        self._band_before = self._band_states(self.agents)
-        self._visited = {a: {self._cell(p)} for a, p in self.positions.items()}
+        self.swarm_in_band = physics.swarm_in_band
         return dict(self.positions), {a: {} for a in self.agents}
 
     def step(
@@ -143,102 +127,28 @@ class SwarmWorld:
         active = self.agents
         if not active:
             raise RuntimeError("step() on a finished episode: call reset()")
-        moves = self._move(actions)
-        pos = self.positions
-        pos.update(moves.targets)
-        self.step_count += 1
-
-        r = self.rewards
-        corner_cost = r.crash if r.corner is None else r.corner
+        physics = self._physics
+        index = self._index
+        for a in active:
+            physics.set_action(index[a], actions.get(a))
+        physics.step()
+        self.step_count = physics.step_count
+        self.swarm_in_band = physics.swarm_in_band
+        truncated = physics.truncated
+        positions = self.positions
         obs: dict[str, Position] = {}
         rewards: dict[str, float] = {}
         arrived: dict[str, bool] = {}
+        truncs: dict[str, bool] = {}
+        infos: dict[str, StepInfo] = {}
         for a in active:
-            inside = a in moves.arrived
-            obs[a] = pos[a]
+            i = index[a]
+            p = positions[a] = physics.position(i)
+            reward, inside, crash, corner, in_band = physics.outcome(i)
+            obs[a] = p
+            rewards[a] = reward
             arrived[a] = inside
-            crash = 0.0
-            if a in moves.crashed:
-                crash = corner_cost if a in moves.corner else r.crash
-            rewards[a] = crash + (r.goal if inside else 0.0)
-        band_now: dict[str, _Band] = dict.fromkeys(active)
-        if len(active) > 1:
-            for a in active:
-                band_now[a] = self._band(a, active)
-        in_band = {a: None if b is None else b[0] for a, b in band_now.items()}
-        self.swarm_in_band = len(active) > 1 and all(in_band.values())
-        still = [a for a in active if not arrived[a]]
-        band_after = self._band_states(still)
-        if r.swarm:
-            rule = r.swarm_rule
-            for a in active:
-                now = band_now[a]
-                if rule == "printed":
-                    if now is not None:
-                        rewards[a] += self._term(now)  # Eq. 15
-                elif rule == "transition":
-                    before = self._band_before.get(a)
-                    if now is not None and before is not None and now[0] != before[0]:
-                        rewards[a] += self._term(now)
-                elif rule == "new_cell":
-                    if now is not None and self._cell(pos[a]) not in self._visited[a]:
-                        rewards[a] += self._term(now)
-                else:  # shaping
-                    phi_before = self._potential(self._band_before.get(a))
-                    phi_after = self._potential(band_after.get(a))
-                    rewards[a] += self.shaping_gamma * phi_after - phi_before
-        self._band_before = band_after
-        for a in active:
-            self._visited[a].add(self._cell(pos[a]))
-
-        truncated = self.step_count >= self.world.max_steps
-        truncs = {a: truncated and not arrived[a] for a in active}
-        infos = {
-            a: StepInfo(a in moves.crashed, arrived[a], in_band[a], a in moves.corner)
-            for a in active
-        }
+            truncs[a] = truncated and not inside
+            infos[a] = StepInfo(crash, inside, in_band, corner)
         self.agents = [a for a in active if not (arrived[a] or truncated)]
         return obs, rewards, arrived, truncs, infos
-
-    # --- Eq. 13-15 --------------------------------------------------------------------------
-
-    def nearest_distance(self, agent: str, among: list[str]) -> float | None:
-        """D of Eq. 13 to ``agent``'s nearest other agent in ``among``; None if alone."""
-        x, y = self.positions[agent]
-        best: float | None = None
-        for b in among:
-            if b != agent:
-                bx, by = self.positions[b]
-                d = math.hypot(x - bx, y - by)
-                if best is None or d < best:
-                    best = d
-        return best
-
-    def _band(self, agent: str, among: list[str]) -> _Band:
-        d = self.nearest_distance(agent, among)
-        if d is None:
-            return None
-        return self.rewards.min_dis <= d <= self.rewards.max_dis, d  # Eq. 14
-
-    def _band_states(self, among: list[str]) -> dict[str, _Band]:
-        """Per agent of ``among``: its band state among them, None when it is alone."""
-        if len(among) < 2:
-            return dict.fromkeys(among)
-        return {a: self._band(a, among) for a in among}
-
-    def _term(self, band: tuple[bool, float]) -> float:
-        """The swarm term for a band state: r_swarm in band, r_a-swarm (or -D) out of it."""
-        inside, d = band
-        if inside:
-            return self.rewards.r_swarm
-        r_a = self.rewards.r_a_swarm
-        return r_a * d if self.rewards.a_swarm_distance else r_a
-
-    def _potential(self, band: _Band) -> float:
-        """Phi of ``swarm_rule: shaping``: 0 when alone or arrived (``band`` None)."""
-        return 0.0 if band is None else self._term(band)
-
-    def _all_in_band(self, among: list[str]) -> bool:
-        if len(among) < 2:
-            return False
-        return all(b is not None and b[0] for b in (self._band(a, among) for a in among))

@@ -26,13 +26,7 @@ import math
 from typing import Any
 
 from swarm_nf_ros.config import RewardConfig, WorldConfig
-from swarm_nf_ros.world.base import Action, Moves, Position, SwarmWorld
-from swarm_nf_ros.world.geometry import (
-    closest_approach,
-    segment_rect_entry,
-    segment_segment_t,
-)
-from swarm_nf_ros.world.grid import MOVES
+from swarm_nf_ros.world.base import Position, SwarmWorld
 
 __all__ = ["ContinuousWorld"]
 
@@ -49,7 +43,6 @@ class ContinuousWorld(SwarmWorld):
         self, world: WorldConfig, rewards: RewardConfig, gamma: float | None = None
     ) -> None:
         super().__init__(world, rewards, gamma)
-        self._arena = (0.0, float(world.width), 0.0, float(world.height))
         self._rects = [o.bounds for o in world.obstacles]
         self._segments: list[tuple[Position, Position]] = [
             ((float(a[0]), float(a[1])), (float(b[0]), float(b[1]))) for a, b in world.walls
@@ -58,117 +51,13 @@ class ContinuousWorld(SwarmWorld):
 
     # --- geometry ---------------------------------------------------------------------------
 
-    def displacement(self, action: Action) -> Position | None:
-        """The move an action asks for, ``step_length`` long; None to stay."""
-        if action is None:
-            return None
-        if isinstance(action, tuple):
-            dx, dy = float(action[0]), float(action[1])
-            if not (math.isfinite(dx) and math.isfinite(dy)):
-                raise ValueError(f"direction must be finite, got {action!r}")
-        else:
-            dx, dy = (float(c) for c in MOVES[action])
-        norm = math.hypot(dx, dy)
-        if norm == 0.0:
-            return None
-        scale = self.world.step_length / norm
-        return dx * scale, dy * scale
-
     def wall_contact(self, p: Position, d: Position) -> float | None:
         """The first t in [0, 1] at which the move p + t d leaves the arena or touches an
         obstacle or wall; None if it touches none."""
-        first: float | None = None
-        x0, x1, y0, y1 = self._arena
-        ex, ey = p[0] + d[0], p[1] + d[1]
-        if not (x0 <= ex <= x1 and y0 <= ey <= y1):
-            t = 1.0
-            for pi, di, lo, hi in ((p[0], d[0], x0, x1), (p[1], d[1], y0, y1)):
-                if di > 0.0:
-                    t = min(t, (hi - pi) / di)
-                elif di < 0.0:
-                    t = min(t, (lo - pi) / di)
-            first = max(t, 0.0)
-        for rect in self._rects:
-            hit = segment_rect_entry(p, d, rect)
-            if hit is not None and (first is None or hit < first):
-                first = hit
-        for a, b in self._segments:
-            hit = segment_segment_t(p, d, a, b)
-            if hit is not None and (first is None or hit < first):
-                first = hit
-        return first
+        return self._physics.wall_contact(p[0], p[1], d[0], d[1])
 
     def _goal_entry(self, p: Position, d: Position) -> float | None:
-        first: float | None = None
-        for g in self._goals:
-            t = segment_rect_entry(p, d, g)
-            if t is not None and (first is None or t < first):
-                first = t
-        return first
-
-    # --- a step -----------------------------------------------------------------------------
-
-    def _move(self, actions: dict[str, Action]) -> Moves:
-        active = self.agents
-        pos = self.positions
-        moving: dict[str, Position] = {}
-        """Per agent that moves, its displacement over the step (shortened on arrival)."""
-        crashed: set[str] = set()
-        corner: set[str] = set()
-        arrived: set[str] = set()
-        for a in active:
-            d = self.displacement(actions.get(a))
-            if d is None:
-                continue
-            p = pos[a]
-            t_wall = self.wall_contact(p, d)
-            t_goal = self._goal_entry(p, d)
-            if t_goal is not None and (t_wall is None or t_goal <= t_wall):
-                arrived.add(a)
-                moving[a] = (d[0] * t_goal, d[1] * t_goal)
-            elif t_wall is not None:
-                crashed.add(a)
-                if (
-                    d[0] != 0.0 and d[1] != 0.0
-                    and self.wall_contact(p, (d[0], 0.0)) is not None
-                    and self.wall_contact(p, (0.0, d[1])) is not None
-                ):
-                    corner.add(a)
-            else:
-                moving[a] = d
-        if len(active) > 1:
-            self._resolve_collisions(active, moving, crashed, arrived)
-        targets = {a: (pos[a][0] + d[0], pos[a][1] + d[1]) for a, d in moving.items()}
-        return Moves(targets, crashed, corner, arrived)
-
-    def _resolve_collisions(
-        self,
-        active: list[str],
-        moving: dict[str, Position],
-        crashed: set[str],
-        arrived: set[str],
-    ) -> None:
-        pos = self.positions
-        reach = 2.0 * self.world.agent_radius
-        still = (0.0, 0.0)
-        changed = True
-        while changed:
-            changed = False
-            for i, a in enumerate(active):
-                for b in active[i + 1:]:
-                    if a not in moving and b not in moving:
-                        continue
-                    da, db = moving.get(a, still), moving.get(b, still)
-                    if closest_approach(pos[a], da, pos[b], db) < reach:
-                        for c in (a, b):
-                            if c in moving:
-                                del moving[c]
-                                arrived.discard(c)
-                                crashed.add(c)
-                        changed = True
-
-    def _cell(self, p: Position) -> tuple[float, float]:
-        return float(math.floor(p[0])), float(math.floor(p[1]))
+        return self._physics.goal_entry(p[0], p[1], d[0], d[1])
 
     # --- the shortest route -----------------------------------------------------------------
 
