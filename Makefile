@@ -37,7 +37,7 @@ test: $(BUILT)
 	$(VENV)/bin/mypy
 	$(PY) -m pytest -q tests
 
-# Section 3.2 in full: the four presets, 10 runs x 2000 trials each (about 1.5 h on 2 cores),
+# Section 3.2 in full: the four presets, 10 runs x 2000 trials each (about 6 minutes on 2 cores),
 # then Fig. 15 (learning curves) and Fig. 13/14 (greedy routes) per arena into out/section32/.
 S32 := out/section32
 section32: $(BUILT)
@@ -51,7 +51,7 @@ section32: $(BUILT)
 		--routes $(S32)/fig14_maze_routes.png --title "Simulation II, maze (Fig. 15b)"
 
 bench: $(BUILT)
-	$(PY) benchmarks/bench_core.py --paper-a
+	$(PY) benchmarks/bench_core.py
 	$(PY) benchmarks/bench_ros.py
 
 clean:
