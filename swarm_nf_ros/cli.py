@@ -156,7 +156,7 @@ def cmd_bag(args: argparse.Namespace) -> int:
         rows, damage = commands.episodes(path)
         print(commands.episodes_text(rows, "json" if args.json else "csv" if args.csv else "text"))
     elif args.bag_command == "export":
-        text, damage = commands.export(path, args.topic)
+        text, damage = commands.export(path, args.topic, "json" if args.json else "csv")
         if text:
             print(text)
     elif args.bag_command == "plot":
@@ -334,10 +334,12 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("path")
     q.add_argument("--out", metavar="DIR", help="folder for the PNGs (default .)")
     q.add_argument("--episodes", metavar="1,300,2000", help="episodes whose routes to draw")
-    q = bag.add_parser("export", help="one topic as CSV")
+    q = bag.add_parser("export", help="one topic, a row per message: CSV or JSON Lines")
     q.add_argument("path")
     q.add_argument("--topic", required=True)
-    q.add_argument("--csv", action="store_true", help="CSV (the only format)")
+    fmt = q.add_mutually_exclusive_group()
+    fmt.add_argument("--csv", action="store_true", help="CSV with a header line (the default)")
+    fmt.add_argument("--json", action="store_true", help="one JSON object per message and line")
     q = bag.add_parser("recover", help="rebuild a valid bag from a damaged one")
     q.add_argument("path", metavar="BROKEN")
     q.add_argument("out", metavar="OUT")

@@ -8,13 +8,25 @@ import json
 import math
 import time
 from collections import defaultdict
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 from swarm_nf_ros.bag.reader import BagReader, decoded, recover
+from swarm_nf_ros.ros.events import (
+    EpisodeEnded,
+    EpisodeRecord,
+    EpisodeStarted,
+    EventError,
+    EventKind,
+    decode_event,
+)
+from swarm_nf_ros.ros.names import EPISODE, POSES, agent_topic
 
-__all__ = ["EpisodeSummary", "episodes", "export", "info", "recover_command"]
+__all__ = ["EpisodeSummary", "episodes", "episodes_text", "export", "info", "recover_command"]
+
+ExportFormat = Literal["csv", "json"]
 
 
 def _stamp(msg: Any) -> int:
@@ -23,6 +35,11 @@ def _stamp(msg: Any) -> int:
 
 def _when(ns: int) -> str:
     return time.strftime("%b %d %Y %H:%M:%S", time.localtime(ns / 1e9)) + f".{ns % 10**9 // 10**6:03d}"
+
+
+def _is_end(content: Any) -> bool:
+    return bool(content is not None and content.status
+                and content.status[0].message == EventKind.END)
 
 
 def info(path: Path) -> tuple[str, list[str]]:
@@ -36,17 +53,16 @@ def info(path: Path) -> tuple[str, list[str]]:
     if indexed is not None:
         counts, types, first, last, ends = indexed
     else:  # no usable index: walk every record that is on disk
-        for msg, content in decoded(reader, only={"/swarm/episode"}):
+        for msg, content in decoded(reader, only={EPISODE}):
             counts[msg.topic] += 1
             types[msg.topic] = msg.type
             first = msg.log_time if first is None else min(first, msg.log_time)
             last = msg.log_time if last is None else max(last, msg.log_time)
-            if content is not None and content.status and content.status[0].message == "end":
-                ends += 1
+            ends += _is_end(content)
     for topic, (type_name, _qos) in reader.topics().items():
         types.setdefault(topic, type_name)
     meta = reader.metadata or {}
-    custom = {**reader.custom, **(meta.get("custom_data") or {})}
+    run = reader.description
     size = reader.mcap_path.stat().st_size
     start, end = first or 0, last or 0
     lines = [
@@ -63,12 +79,13 @@ def info(path: Path) -> tuple[str, list[str]]:
     for topic in sorted(types):
         lines.append(f"  Topic: {topic} | Type: {types[topic]} | Count: {counts.get(topic, 0)} | "
                      f"Serialization Format: cdr")
+    planned = "?" if run.episodes is None else run.episodes
     lines += [
-        f"Scenario:          {custom.get('swarm_nf.scenario', 'unknown')}",
-        f"Agents:            {custom.get('swarm_nf.agents', 'unknown')}",
-        f"Episodes:          {ends} recorded (of {custom.get('swarm_nf.episodes', '?')} planned)",
+        f"Scenario:          {run.scenario or 'unknown'}",
+        f"Agents:            {'unknown' if run.agents is None else run.agents}",
+        f"Episodes:          {ends} recorded (of {planned} planned)",
     ]
-    lost = json.loads(custom.get("swarm_nf.lost_messages", "{}"))
+    lost = run.lost_messages
     if lost:
         per_topic = ", ".join(f"{n} on {t}" for t, n in sorted(lost.items()))
         lines.append(f"Lost messages:     {sum(lost.values())} ({per_topic}): the recorder fell "
@@ -91,28 +108,30 @@ def _from_summary(
         stats = summary.statistics
         counts = {summary.channels[c].topic: n for c, n in stats.channel_message_counts.items()}
         types = {ch.topic: summary.schemas[ch.schema_id].name for ch in summary.channels.values()}
-        ends = sum(
-            1 for _, _, _, m in mcap.iter_decoded_messages(topics=["/swarm/episode"])
-            if m.status and m.status[0].message == "end"
-        )
+        ends = sum(1 for _, _, _, m in mcap.iter_decoded_messages(topics=[EPISODE]) if _is_end(m))
         return counts, types, stats.message_start_time, stats.message_end_time, ends
 
 
-@dataclass
-class EpisodeSummary:
-    episode: int
-    steps: int
-    arrivals: list[int | None]
-    in_band_fraction: float | None
-    rewards: list[float]
-    routes: list[list[tuple[float, float]]] = field(default_factory=list, repr=False)
+@dataclass(frozen=True)
+class EpisodeSummary(EpisodeRecord):
+    """An episode as the world reported it, with what the bag adds."""
+
+    in_band_fraction: float | None = None
+    """Of the steps with two or more agents travelling, the fraction after which every
+    travelling agent's nearest travelling neighbour was in the run's band [min_dis, max_dis];
+    None with fewer than two agents travelling, or when the bag does not record the band."""
+    rewards: tuple[float, ...] = ()
+    """Total reward per agent."""
+    routes: tuple[tuple[tuple[float, float], ...], ...] = field(
+        default=(), repr=False, compare=False)
+    """Per agent, its position at every recorded step of the episode."""
 
     def row(self) -> dict[str, Any]:
-        return {"episode": self.episode, "steps": self.steps, "arrivals": self.arrivals,
-                "in_band_fraction": self.in_band_fraction, "rewards": self.rewards}
+        return {"episode": self.episode, "steps": self.steps, "arrivals": list(self.arrivals),
+                "in_band_fraction": self.in_band_fraction, "rewards": list(self.rewards)}
 
 
-def _in_band(points: list[tuple[float, float]], lo: float, hi: float) -> bool:
+def _in_band(points: Sequence[tuple[float, float]], lo: float, hi: float) -> bool:
     if len(points) < 2:
         return False
     for i, (x, y) in enumerate(points):
@@ -122,54 +141,70 @@ def _in_band(points: list[tuple[float, float]], lo: float, hi: float) -> bool:
     return True
 
 
+def _is_reward(topic: str) -> bool:
+    leaf = agent_topic(topic)
+    return leaf is not None and leaf[1] == "reward"
+
+
 def episodes(path: Path) -> tuple[list[EpisodeSummary], list[str]]:
     """Per episode: steps, each agent's arrival, in-band fraction, total reward per agent."""
     reader = BagReader(path)
     poses: dict[int, list[tuple[float, float]]] = {}
     rewards: dict[tuple[int, int], float] = defaultdict(float)
-    ends: list[tuple[int, dict[str, str]]] = []
+    ends: list[tuple[int, EpisodeRecord]] = []
     starts: dict[int, int] = {}
-    n_guess = int(reader.custom.get("swarm_nf.agents", "64"))
-    wanted = {"/swarm/poses", "/swarm/episode", *(f"/agent_{i}/reward" for i in range(n_guess))}
-    for msg, content in decoded(reader, only=wanted):
+    bad_events: list[str] = []
+    for msg, content in decoded(reader, only=lambda t: t in (POSES, EPISODE) or _is_reward(t)):
         if content is None:
             continue
-        if msg.topic == "/swarm/poses":
+        if msg.topic == POSES:
             poses[_stamp(content)] = [(p.position.x, p.position.y) for p in content.poses]
-        elif msg.topic.endswith("/reward"):
-            agent = int(msg.topic.split("/")[1].split("_")[1])
-            rewards[(int(content.vector.z), agent)] += content.vector.x
-        elif msg.topic == "/swarm/episode" and content.status:
+        elif msg.topic == EPISODE:
+            if not content.status:
+                continue
             st = content.status[0]
-            values = {kv.key: kv.value for kv in st.values}
-            if st.message == "start":
-                starts[int(values["episode"])] = _stamp(content)
-            elif st.message == "end":
-                ends.append((_stamp(content), values))
-    meta_custom = {**reader.custom, **((reader.metadata or {}).get("custom_data") or {})}
-    n = int(meta_custom.get("swarm_nf.agents", 0)) or max((len(p) for p in poses.values()), default=0)
-    lo = float(meta_custom.get("swarm_nf.min_dis", 1.5))
-    hi = float(meta_custom.get("swarm_nf.max_dis", 3.0))
+            try:
+                event = decode_event(st.message, {kv.key: kv.value for kv in st.values})
+            except EventError as exc:
+                bad_events.append(str(exc))
+                continue
+            if isinstance(event, EpisodeStarted):
+                starts[event.episode] = _stamp(content)
+            elif isinstance(event, EpisodeEnded):
+                ends.append((_stamp(content), event.record))
+        else:
+            leaf = agent_topic(msg.topic)
+            assert leaf is not None
+            rewards[(int(content.vector.z), leaf[0])] += content.vector.x
+    run = reader.description
+    n = run.agents or max((len(p) for p in poses.values()), default=0)
+    band = run.band
     out = []
-    for end_ns, values in ends:
-        ep = int(values["episode"])
-        steps = int(values["steps"])
-        arrivals = [int(a) if a else None for a in values.get("arrivals", "").split(",")][:n]
-        arrivals += [None] * (n - len(arrivals))
+    for end_ns, record in ends:
+        ep = record.episode
+        arrivals = record.arrivals[:n] + (None,) * (n - len(record.arrivals))
         begin = starts.get(ep)
         stamps = sorted(s for s in poses if begin is not None and begin <= s <= end_ns)
-        together = in_band = 0
-        for k, s in enumerate(stamps[1:], start=1):
-            travelling = [i for i in range(n) if (a := arrivals[i]) is None or a >= k]
-            if len(travelling) > 1:
-                together += 1
-                in_band += _in_band([poses[s][i] for i in travelling], lo, hi)
-        routes = [[poses[s][i] for s in stamps if i < len(poses[s])] for i in range(n)]
+        fraction = None
+        if band is not None:
+            together = in_band = 0
+            for k, s in enumerate(stamps[1:], start=1):
+                travelling = [i for i in range(n) if (a := arrivals[i]) is None or a >= k]
+                if len(travelling) > 1:
+                    together += 1
+                    in_band += _in_band([poses[s][i] for i in travelling], *band)
+            fraction = round(in_band / together, 4) if together else None
+        routes = tuple(tuple(poses[s][i] for s in stamps if i < len(poses[s])) for i in range(n))
         out.append(EpisodeSummary(
-            ep, steps, arrivals, round(in_band / together, 4) if together else None,
-            [round(rewards[(ep, i)], 6) for i in range(n)], routes,
+            episode=ep, steps=record.steps, capped=record.capped, arrivals=arrivals,
+            timeouts=record.timeouts, in_band_fraction=fraction,
+            rewards=tuple(round(rewards[(ep, i)], 6) for i in range(n)), routes=routes,
         ))
-    return out, reader.damage
+    damage = list(reader.damage)
+    if bad_events:
+        damage.append(f"{path}: {len(bad_events)} unreadable episode event(s), e.g. "
+                      f"{bad_events[0]}")
+    return out, damage
 
 
 def episodes_text(rows: list[EpisodeSummary], fmt: str) -> str:
@@ -187,25 +222,31 @@ def episodes_text(rows: list[EpisodeSummary], fmt: str) -> str:
     lines = [f"{'episode':>7} {'steps':>6} {'in band':>8}  arrivals / rewards"]
     for r in rows:
         band = "-" if r.in_band_fraction is None else f"{r.in_band_fraction:.3f}"
-        lines.append(f"{r.episode:>7} {r.steps:>6} {band:>8}  {r.arrivals} / {r.rewards}")
+        lines.append(f"{r.episode:>7} {r.steps:>6} {band:>8}  {list(r.arrivals)} / "
+                     f"{list(r.rewards)}")
     return "\n".join(lines)
 
 
-def export(path: Path, topic: str) -> tuple[str, list[str]]:
-    """One topic as CSV: log time, stamp, and the message's flattened fields."""
+def export(path: Path, topic: str, fmt: ExportFormat = "csv") -> tuple[str, list[str]]:
+    """One topic, a row per message: its log time and its flattened fields (``header.stamp.sec``,
+    ...). ``csv``: a header line, then one line per message; ``json``: one JSON object per
+    message and line (JSON Lines)."""
     reader = BagReader(path)
     buf = io.StringIO()
     w = csv.writer(buf)
-    header_written = False
-    for msg, content in decoded(reader):
+    rows = 0
+    for msg, content in decoded(reader, only={topic}):
         if msg.topic != topic:
             continue
         flat = _flatten(content)
-        if not header_written:
-            w.writerow(["log_time_ns", *flat])
-            header_written = True
-        w.writerow([msg.log_time, *flat.values()])
-    if not header_written:
+        if fmt == "json":
+            buf.write(json.dumps({"log_time_ns": msg.log_time, **flat}) + "\n")
+        else:
+            if not rows:
+                w.writerow(["log_time_ns", *flat])
+            w.writerow([msg.log_time, *flat.values()])
+        rows += 1
+    if not rows:
         reader.damage.append(f"{path}: no messages on topic {topic}")
     return buf.getvalue().rstrip("\n"), reader.damage
 

@@ -3,11 +3,11 @@
 It writes the records ``mcap.writer.Writer`` writes for an uncompressed chunked file, following
 https://mcap.dev/spec: Header; Schema, Channel and Metadata records; Chunks of Message records,
 each followed by its Message Index records; Data End; a summary of Schemas, Channels,
-Statistics, Chunk Indexes and Metadata Indexes with Summary Offsets; Footer. It encodes a
-message with one ``struct`` call into the open chunk: 0.75 us a message against 4.3 us for the
-library's record objects (``benchmarks/bench_bag_write.py``). A recorder's CPU time is what
-recording takes from the lockstep on a two-core machine, and the writer was the largest part of
-it after DDS's own (README, Speed). Reading stays with the ``mcap`` library.
+Statistics, Chunk Indexes and Metadata Indexes with Summary Offsets; Footer. It exists because
+the recorder's CPU time is taken from the lockstep nodes: a message is encoded with one
+``struct`` call straight into the open chunk, where the library builds a record object per
+message (``benchmarks/bench_bag_write.py`` compares the two). Reading stays with the ``mcap``
+library, and the tests check its readers against what this writes.
 
 Unlike the library, it writes schemas and channels as top-level records as soon as they are
 added (before any chunk that uses them, so a file cut short keeps them) and a data section CRC.
@@ -29,8 +29,20 @@ __all__ = ["CHUNK_SIZE", "MAGIC", "McapFile"]
 MAGIC = b"\x89MCAP0\r\n"
 CHUNK_SIZE = 64 * 1024
 
-_HEADER, _FOOTER, _SCHEMA, _CHANNEL, _MESSAGE, _CHUNK, _MESSAGE_INDEX, _CHUNK_INDEX = range(1, 9)
-_STATISTICS, _METADATA, _METADATA_INDEX, _SUMMARY_OFFSET, _DATA_END = range(0x0B, 0x10)
+# Record opcodes (https://mcap.dev/spec#opcodes).
+_HEADER = 0x01
+_FOOTER = 0x02
+_SCHEMA = 0x03
+_CHANNEL = 0x04
+_MESSAGE = 0x05
+_CHUNK = 0x06
+_MESSAGE_INDEX = 0x07
+_CHUNK_INDEX = 0x08
+_STATISTICS = 0x0B
+_METADATA = 0x0C
+_METADATA_INDEX = 0x0D
+_SUMMARY_OFFSET = 0x0E
+_DATA_END = 0x0F
 
 _MESSAGE_HEAD = struct.Struct("<BQHIQQ")
 """opcode, record length, channel id, sequence, log time, publish time (then the data)."""

@@ -2,24 +2,30 @@
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 from typing import Any
 
 from swarm_nf_ros.bag.commands import episodes as bag_episodes
 from swarm_nf_ros.bag.reader import BagReader, decoded
+from swarm_nf_ros.ros.names import agent_topic
 from swarm_nf_ros.plots import _pyplot, plot_fuzzy_growth, plot_learning_curve, plot_routes
 
 __all__ = ["plot_bag"]
 
 
+def _diagnostics_of(topic: str) -> int | None:
+    """The agent whose diagnostics ``topic`` carries, or None."""
+    leaf = agent_topic(topic)
+    return leaf[0] if leaf is not None and leaf[1] == "diagnostics" else None
+
+
 def _growth(path: Path) -> list[list[list[int]]]:
     """Per agent, [step, mfs..., rules] from its diagnostics."""
     per_agent: dict[int, list[list[int]]] = {}
-    for msg, content in decoded(BagReader(path)):
-        if msg.topic.endswith("/diagnostics") and content.status:
-            agent = int(msg.topic.split("/")[1].split("_")[1])
+    for msg, content in decoded(BagReader(path), only=lambda t: _diagnostics_of(t) is not None):
+        agent = _diagnostics_of(msg.topic)
+        if agent is not None and content.status:
             values = {kv.key: kv.value for kv in content.status[0].values}
             rows = per_agent.setdefault(agent, [])
             rows.append([len(rows) + 1, *(int(m) for m in values["mfs"].split(",")),
@@ -33,12 +39,12 @@ def plot_bag(path: Path, out: Path, chosen: str | None) -> tuple[list[Path], lis
     written: list[Path] = []
     if not rows:
         return written, [*damage, f"{path}: no complete episode recorded"]
-    custom = BagReader(path).custom
-    name = custom.get("swarm_nf.scenario", path.name)
+    run = BagReader(path).description
+    name = run.scenario or path.name
     written.append(plot_learning_curve({name: [[r.steps for r in rows]]},
                                        out / "learning_curve.png", f"{name}: steps per trial"))
     picks = [int(e) for e in chosen.split(",")] if chosen else [rows[0].episode, rows[-1].episode]
-    world = json.loads(custom["swarm_nf.world"]) if "swarm_nf.world" in custom else {}
+    world = dict(run.world or {})
     config: dict[str, Any] = {"world": {"width": 36, "height": 36, "goals": [], **world}}
     by_episode = {r.episode: r for r in rows}
     for e in picks:

@@ -6,7 +6,7 @@ still yields every complete chunk; :attr:`BagReader.damage` says what was wrong.
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Callable, Collection, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -16,6 +16,7 @@ from mcap.exceptions import McapError
 from mcap.records import Channel, Header, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 
+from swarm_nf_ros.bag.description import RunDescription
 from swarm_nf_ros.bag.mcap_file import MAGIC
 from swarm_nf_ros.bag.writer import BagError, BagWriter, QosSpec
 
@@ -96,6 +97,13 @@ class BagReader:
             except (McapError, EOFError, ValueError):
                 return
 
+    @property
+    def description(self) -> RunDescription:
+        """The recorded run, from the ``swarm_nf`` record and ``metadata.yaml``'s custom data
+        (which the recorder completes at close: the lost messages)."""
+        meta_custom = (self.metadata or {}).get("custom_data") or {}
+        return RunDescription.from_custom({**self.custom, **meta_custom})
+
     def messages(self) -> Iterator[RawMessage]:
         """Every message on disk, in file order; stops at the first damaged record."""
         schemas: dict[int, Schema] = {}
@@ -143,18 +151,25 @@ class BagReader:
 
 
 def decoded(
-    reader: BagReader, only: set[str] | None = None
+    reader: BagReader, only: Collection[str] | Callable[[str], bool] | None = None
 ) -> Iterator[tuple[RawMessage, Any]]:
     """Messages with their decoded content (mcap_ros2's decoder, from the bag's schemas);
-    with ``only``, messages of other topics come with None instead."""
+    with ``only`` (topic names, or a test of a topic name), messages of other topics come
+    with None instead."""
     from mcap_ros2.decoder import DecoderFactory
 
     factory = DecoderFactory()
     decoders: dict[int, Any] = {}
+    wanted: dict[str, bool] = {}
     for msg in reader.messages():
-        if only is not None and msg.topic not in only:
-            yield msg, None
-            continue
+        if only is not None:
+            want = wanted.get(msg.topic)
+            if want is None:
+                want = wanted[msg.topic] = bool(
+                    only(msg.topic) if callable(only) else msg.topic in only)
+            if not want:
+                yield msg, None
+                continue
         dec = decoders.get(msg.schema.id)
         if dec is None:
             dec = decoders[msg.schema.id] = factory.decoder_for("cdr", msg.schema)

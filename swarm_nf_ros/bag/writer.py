@@ -5,11 +5,14 @@ MCAP profile ``ros2``, schemas ``pkg/msg/Type`` in ``ros2msg`` with every depend
 ``cdr`` with ``offered_qos_profiles`` and ``topic_type_hash`` metadata, and a copy of the
 metadata in an MCAP metadata record named ``rosbag2`` (as rosbag2's MCAP plugin writes).
 
-The MCAP file is written by :class:`swarm_nf_ros.bag.mcap_file.McapFile` (the ``mcap`` library's
-writer cost the recorder 4-8 us a message; it reads the bags back). Crash safety: messages go
+The MCAP file is written by :class:`swarm_nf_ros.bag.mcap_file.McapFile`, a lean writer for
+the recorder's hot path (the ``mcap`` library reads the bags back). Crash safety: messages go
 into chunks of at most :data:`CHUNK_SIZE` bytes, each handed to the OS as it fills; a SIGKILL
 loses at most the chunk being filled, and :func:`swarm_nf_ros.bag.reader.recover` rebuilds a
 valid bag from what is on disk.
+
+:class:`BagSink` is what the recorder needs of a writer: :class:`BagWriter` here, or
+:class:`swarm_nf_ros.bag.writer_process.BagWriterProcess`, which writes from a child process.
 """
 
 from __future__ import annotations
@@ -20,7 +23,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from types import TracebackType
-from typing import Any, BinaryIO
+from typing import Any, BinaryIO, Protocol
 
 import yaml
 
@@ -29,7 +32,7 @@ from swarm_nf_ros.bag.mcap_file import CHUNK_SIZE, McapFile
 from swarm_nf_ros.bag.msgdefs import definition_text, type_hash
 from swarm_nf_ros.errors import SwarmNfError
 
-__all__ = ["CHUNK_SIZE", "BagError", "BagWriter", "QosSpec", "metadata_yaml"]
+__all__ = ["CHUNK_SIZE", "BagError", "BagSink", "BagWriter", "QosSpec", "metadata_yaml"]
 
 
 class BagError(SwarmNfError):
@@ -58,6 +61,29 @@ class QosSpec:
             "liveliness_lease_duration": dict(zero),
             "avoid_ros_namespace_conventions": False,
         }
+
+
+class BagSink(Protocol):
+    """A bag being written: topics registered first, then serialized messages; closed once.
+
+    ``write`` may only queue a message; ``flush`` hands everything queued on (the recorder
+    calls it after each batch); ``close`` writes what is left and finalises the bag, and is
+    safe to call twice."""
+
+    @property
+    def folder(self) -> Path:
+        """The bag's folder: ``<root>/<name>``."""
+
+    def add_topic(self, name: str, type_name: str, qos: QosSpec) -> None: ...
+
+    def write(self, topic: str, data: bytes, log_time_ns: int) -> None: ...
+
+    def flush(self) -> None: ...
+
+    def set_custom(self, key: str, value: str) -> None:
+        """Add to the custom data of the bag's metadata (written at close)."""
+
+    def close(self) -> None: ...
 
 
 @dataclass
@@ -121,8 +147,7 @@ class BagWriter:
         t.count += 1
 
     def flush(self) -> None:
-        """Nothing to do: :meth:`write` has written (for the interface of
-        :class:`swarm_nf_ros.bag.writer_process.BagWriterProcess`)."""
+        """Nothing to do: :meth:`write` has written (:class:`BagSink` asks for it)."""
 
     def set_custom(self, key: str, value: str) -> None:
         """Add to the custom data that :meth:`close` writes into the metadata."""

@@ -1,12 +1,12 @@
 """A :class:`~swarm_nf_ros.bag.writer.BagWriter` in a child process of its own.
 
 The recorder on the executor of an in-process run shares one thread with the world and the
-agents, so writing MCAP records there is added to every lockstep step: with one agent the
-writes were about half of what recording cost (27% of the rate against 12% with the writes made
-no-ops, benchmarks/bench_ros.py's in-process rows). :class:`BagWriterProcess` has the writer's
-methods, but :meth:`~BagWriterProcess.write` only packs the message into a batch that
+agents, so writing MCAP records there would be added to every lockstep step.
+:class:`BagWriterProcess` is a :class:`~swarm_nf_ros.bag.writer.BagSink` like the writer, but
+:meth:`~BagWriterProcess.write` only packs the message into a batch that
 :meth:`~BagWriterProcess.flush` sends down a pipe, and a child process (``python -m
-swarm_nf_ros.bag.writer_process``) writes the bag on another core.
+swarm_nf_ros.bag.writer_process``) writes the bag on another core
+(``benchmarks/bench_ros.py`` measures what recording costs either way).
 
 Nothing is lost on the way: a full pipe blocks the sender until the child has caught up, and a
 child whose parent dies (its pipe closed without a close request) still finalises the bag with
@@ -45,7 +45,7 @@ _CLOSE_TIMEOUT_S = 60.0
 
 
 class BagWriterProcess:
-    """Write one bag from a child process; the methods of :class:`BagWriter`."""
+    """Write one bag from a child process; a :class:`~swarm_nf_ros.bag.writer.BagSink`."""
 
     def __init__(self, root: str | Path, name: str, custom_data: Mapping[str, str] | None = None):
         self.folder = Path(root) / name

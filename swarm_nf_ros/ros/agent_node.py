@@ -1,9 +1,10 @@
 """``agent_node``: one agent, one learner, one rclpy node.
 
-The node hears only the world: ``/swarm/poses`` (it reads its own pose from it) and its own
-``/agent_<i>/reward``. It pairs the two by stamp, feeds the learner exactly as the headless runner
-does (reset, act, update), and publishes its action and its learner's diagnostics. It never
-subscribes to another agent's topics.
+The node hears only the world: ``/swarm/poses`` (it reads its own pose from it), its own
+``/agent_<i>/reward`` and ``/swarm/episode``. It pairs poses and rewards by stamp
+(:class:`~swarm_nf_ros.ros.pairing.StampPairing`), feeds the learner exactly as the headless
+runner does (reset, act, update), and publishes its action and its learner's diagnostics. It
+never subscribes to another agent's topics.
 """
 
 from __future__ import annotations
@@ -11,7 +12,6 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from collections import deque
 from collections.abc import Sequence
 from typing import Any
 
@@ -24,14 +24,23 @@ from rclpy.task import Future
 from swarm_nf_ros.core.actor_critic import FuzzyActorCritic
 from swarm_nf_ros.core.observation import input_size, observe
 from swarm_nf_ros.ros import convert
+from swarm_nf_ros.ros.events import EventError, RunAborted, RunFinished
+from swarm_nf_ros.ros.pairing import Paired, StampPairing
 from swarm_nf_ros.ros.params import AgentSettings, read_agent_settings
-from swarm_nf_ros.ros.topics import EPISODE, EVENT_QOS, POSES, STEP_QOS, Status, agent_name
-from swarm_nf_ros.ros.topics import agent_namespace
+from swarm_nf_ros.ros.runtime import node_main
+from swarm_nf_ros.ros.topics import (
+    EPISODE,
+    EVENT_QOS,
+    POSES,
+    STEP_QOS,
+    Status,
+    agent_name,
+    agent_namespace,
+)
 from swarm_nf_ros.seeding import agent_rng
 
 __all__ = ["AgentNode", "main"]
 
-_MAX_UNPAIRED_POSES = 256
 _ACK_GRACE_S = 0.3
 
 
@@ -69,9 +78,7 @@ class AgentNode(Node):
         """Completes when the world announces the end of the run (result: the event kind)."""
         self.episodes_done = 0
         self._episode = 0
-        self._in_episode = False
-        self._rewards: deque[tuple[int, float, Status, int]] = deque()
-        self._poses: dict[int, tuple[float, ...]] = {}
+        self._pairing: StampPairing[tuple[float, ...]] = StampPairing()
         self._done_at: float | None = None
 
         self._action_pub = self.create_publisher(TwistStamped, "action", STEP_QOS)
@@ -117,54 +124,42 @@ class AgentNode(Node):
             self.get_logger().error(f"poses at {ns} ns hold {len(poses)} agents, I am {self.index}")
             return
         cfg = self.learner.config
-        self._poses[ns] = observe(cfg.inputs, cfg.neighbour_clip, poses, self.index)
-        if len(self._poses) > _MAX_UNPAIRED_POSES:  # steps after this agent arrived
-            for old in sorted(self._poses)[: len(self._poses) - _MAX_UNPAIRED_POSES]:
-                del self._poses[old]
-        self._drain()
+        self._learn(self._pairing.add_pose(ns, observe(cfg.inputs, cfg.neighbour_clip, poses,
+                                                       self.index)))
 
     def _on_reward(self, msg: Vector3Stamped) -> None:
-        self._rewards.append(convert.reward_from_msg(msg))
-        self._drain()
+        self._learn(self._pairing.add_reward(*convert.reward_from_msg(msg)))
 
     def _on_event(self, msg: DiagnosticArray) -> None:
-        _, kind, _values = convert.event_from_msg(msg)
-        if kind in ("finished", "aborted") and not self.done.done():
+        try:
+            _, event = convert.event_from_msg(msg)
+        except EventError as exc:
+            self.get_logger().warning(f"ignored episode event: {exc}", throttle_duration_sec=5.0)
+            return
+        if isinstance(event, (RunFinished, RunAborted)) and not self.done.done():
             self._save()
-            self.done.set_result(kind)
+            self.done.set_result(event.kind.value)
 
     # --- the learner ------------------------------------------------------------------------
 
-    def _drain(self) -> None:
-        """Handle rewards in the order the world sent them, each with the pose of its stamp."""
-        while self._rewards and self._rewards[0][0] in self._poses:
-            ns, reward, status, episode = self._rewards.popleft()
-            x = self._poses.pop(ns)
-            for old in [k for k in self._poses if k < ns]:
-                del self._poses[old]
-            self._handle(ns, reward, status, episode, x)
-
-    def _handle(
-        self, ns: int, reward: float, status: Status, episode: int, x: tuple[float, ...]
-    ) -> None:
+    def _learn(self, steps: list[Paired[tuple[float, ...]]]) -> None:
+        """Feed the learner as the headless runner does: reset and act on a start, update (and
+        act while travelling) on every other step."""
         learner = self.learner
-        if status is Status.START:
-            self._episode = episode
-            self._in_episode = True
-            learner.reset(x)
-            self._act(ns)
-            return
-        if not self._in_episode:
-            return  # joined mid-episode: wait for the next start
-        learner.update(reward, x, status is Status.ARRIVED)
-        if status is Status.TRAVELLING:
-            self._act(ns)  # first: the world is waiting for it
-            self._publish_diagnostics(ns)
-        else:
-            self._publish_diagnostics(ns)
-            self._in_episode = False
-            self.episodes_done += 1
-            self._save()
+        for step in steps:
+            if step.status is Status.START:
+                self._episode = step.episode
+                learner.reset(step.x)
+                self._act(step.ns)
+                continue
+            learner.update(step.reward, step.x, step.status is Status.ARRIVED)
+            if step.status is Status.TRAVELLING:
+                self._act(step.ns)  # first: the world is waiting for it
+                self._publish_diagnostics(step.ns)
+            else:
+                self._publish_diagnostics(step.ns)
+                self.episodes_done += 1
+                self._save()
 
     def _act(self, ns: int) -> None:
         action = self.learner.act(self.settings.greedy)
@@ -201,8 +196,6 @@ class AgentNode(Node):
 
 
 def main(argv: Sequence[str] | None = None, *, hard_exit: bool = False) -> int:
-    from swarm_nf_ros.ros.runtime import node_main
-
     parser = argparse.ArgumentParser(
         prog="agent_node",
         description="One agent with its own fuzzy actor-critic. ROS parameters after --ros-args.",

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-
+import struct
 from collections.abc import Mapping, Sequence
 
 from builtin_interfaces.msg import Time
@@ -11,13 +11,16 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Pose, PoseArray, TwistStamped, Vector3Stamped
 from rosgraph_msgs.msg import Clock
 
-from swarm_nf_ros.ros.topics import Status
+from swarm_nf_ros.ros.events import Event, EventError, decode_event, encode_event
+from swarm_nf_ros.ros.names import Status
 from swarm_nf_ros.world import MOVES, Action
 
 __all__ = [
     "FRAME_ID",
     "action_from_msg",
     "action_msg",
+    "clock_from_msg",
+    "clock_ns_from_cdr",
     "clock_msg",
     "diagnostics_msg",
     "event_from_msg",
@@ -28,6 +31,7 @@ __all__ = [
     "reward_msg",
     "stamp",
     "stamp_ns",
+    "status_from_msg",
 ]
 
 FRAME_ID = "arena"
@@ -47,6 +51,19 @@ def stamp_ns(t: Time) -> int:
 
 def clock_msg(ns: int) -> Clock:
     return Clock(clock=stamp(ns))
+
+
+def clock_ns_from_cdr(cdr: bytes) -> int:
+    """The sim time of a serialized rosgraph_msgs/Clock (after the 4-byte encapsulation header:
+    int32 sec, uint32 nanosec, in the byte order the header's second byte names), read without
+    deserializing the message."""
+    sec, nanosec = struct.unpack_from("<iI" if cdr[1] == 1 else ">iI", cdr, 4)
+    return int(sec) * _NS + int(nanosec)
+
+
+def clock_from_msg(msg: Clock) -> int:
+    """The sim time a /clock (or /recorder/progress) message carries, in nanoseconds."""
+    return stamp_ns(msg.clock)
 
 
 def poses_msg(ns: int, positions: Sequence[tuple[float, float]]) -> PoseArray:
@@ -148,15 +165,26 @@ def diagnostics_msg(
     return msg
 
 
-def event_msg(ns: int, kind: str, values: Mapping[str, object]) -> DiagnosticArray:
-    """An episode event: status name ``episode``, message ``kind``, the details as key-values."""
+def event_msg(ns: int, event: Event) -> DiagnosticArray:
+    """An episode event: status name ``episode``, message its kind, the details as key-values
+    (:func:`swarm_nf_ros.ros.events.encode_event`)."""
+    kind, values = encode_event(event)
     msg = DiagnosticArray()
     msg.header.stamp = stamp(ns)
-    msg.status = [_status("episode", kind, values, "world")]
+    msg.status = [_status("episode", kind.value, values, "world")]
     return msg
 
 
-def event_from_msg(msg: DiagnosticArray) -> tuple[int, str, dict[str, str]]:
-    """(stamp ns, kind, key-values) of an episode event."""
+def event_from_msg(msg: DiagnosticArray) -> tuple[int, Event]:
+    """(stamp ns, event) of an episode event; raises
+    :class:`~swarm_nf_ros.ros.events.EventError` for a message that is none."""
+    ns, kind, values = status_from_msg(msg)
+    return ns, decode_event(kind, values)
+
+
+def status_from_msg(msg: DiagnosticArray) -> tuple[int, str, dict[str, str]]:
+    """(stamp ns, message, key-values) of the first status of a DiagnosticArray."""
+    if not msg.status:
+        raise EventError("a DiagnosticArray without a status")
     st = msg.status[0]
     return stamp_ns(msg.header.stamp), st.message, {kv.key: kv.value for kv in st.values}

@@ -1,9 +1,9 @@
 """``swarm-nf run``: the world and N agent nodes, as separate processes or on one executor.
 
 There is no ``ros2 launch`` in the PyPI wheels, so this is the launcher: it writes one
-``--params-file`` with the shared ``/**`` keys, starts ``world_node`` and every ``agent_node``,
-follows the episode events for a progress bar, stops every child cleanly on Ctrl-C and reports
-each node's exit status.
+``--params-file`` with the shared ``/**`` keys, starts ``world_node``, every ``agent_node`` and
+the recorder, follows the episode events (progress, and the run's record), stops every child
+cleanly on Ctrl-C and reports each node's exit status in ``run.json`` (:class:`RunReport`).
 """
 
 from __future__ import annotations
@@ -19,14 +19,29 @@ import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, Literal
 
 import yaml
 
 from swarm_nf_ros.config import ScenarioConfig
 from swarm_nf_ros.errors import SwarmNfError
+from swarm_nf_ros.ros.events import (
+    EpisodeEnded,
+    EpisodeRecord,
+    EpisodeStarted,
+    Event,
+    EventError,
+    RunAborted,
+    RunFinished,
+)
+from swarm_nf_ros.ros.progress import Progress, episode_progress
 
-__all__ = ["LaunchOptions", "launch", "pick_free_domain"]
+if TYPE_CHECKING:
+    from swarm_nf_ros.ros.system import InProcessRun
+
+__all__ = [
+    "LaunchOptions", "RunLog", "RunReport", "launch", "pick_free_domain", "write_run_report",
+]
 
 _STOP_GRACE_S = 10.0
 MAX_DOMAIN_ID = 232
@@ -56,9 +71,9 @@ class LaunchOptions:
 
 BUSY_CPU = 0.4
 """A background recorder (SCHED_IDLE) runs only on idle cores, and the world waits for it when it
-falls behind: with other work keeping both cores of this machine busy, a run took more than 11
-times as long as with the recorder at normal priority. So ``swarm-nf run`` records in the
-background only where, just before it starts, less than this fraction of the CPU is busy."""
+falls behind, so on a machine whose cores other work keeps busy it slows the whole run. So
+``swarm-nf run`` records in the background only where, just before it starts, less than this
+fraction of the CPU is busy."""
 
 
 def cpu_ticks() -> list[int] | None:
@@ -149,13 +164,48 @@ def _write_params_file(opts: LaunchOptions, path: Path) -> None:
     path.write_text(yaml.safe_dump(doc, sort_keys=False))
 
 
+class RunLog:
+    """What the launcher learns of a run from its episode events: every episode's record, how
+    the run ended, and when it started and ended (for the lockstep rate)."""
+
+    def __init__(self, progress: Progress | None = None) -> None:
+        self.records: list[EpisodeRecord] = []
+        self.final: RunFinished | RunAborted | None = None
+        self.first_step_at: float | None = None
+        self.final_at: float | None = None
+        self.progress = progress
+
+    def on_event(self, event: Event, now: float) -> None:
+        if isinstance(event, EpisodeStarted):
+            if self.first_step_at is None:
+                self.first_step_at = now
+        elif isinstance(event, EpisodeEnded):
+            self.records.append(event.record)
+            if self.progress is not None:
+                self.progress.episode_done(event.record.steps)
+        elif isinstance(event, (RunFinished, RunAborted)):
+            self.final = event
+            self.final_at = now
+
+    def steps_per_s(self) -> float | None:
+        """Lockstep steps per wall second, from the first episode start to the end event."""
+        if self.first_step_at is None or self.final_at is None:
+            return None
+        elapsed = self.final_at - self.first_step_at
+        return round(sum(r.steps for r in self.records) / elapsed, 1) if elapsed > 0 else None
+
+    def close(self) -> None:
+        if self.progress is not None:
+            self.progress.close()
+
+
 class _Monitor:
-    """Follows /swarm/episode in its own context: progress and the run's record."""
+    """Follows /swarm/episode in its own context (or an in-process run's) into a :class:`RunLog`."""
 
     def __init__(
-        self, domain_id: int, episodes: int, progress: bool, name: str, run: Any = None
+        self, domain_id: int, episodes: int, progress: bool, name: str,
+        run: InProcessRun | None = None,
     ) -> None:
-        """Its own context and executor, or those of an in-process ``run``."""
         import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
         from rclpy.context import Context
@@ -174,30 +224,18 @@ class _Monitor:
         self.node.create_subscription(DiagnosticArray, EPISODE, self._on_event, EVENT_QOS)
         self.executor = make_executor(self.context) if run is None else run.executor
         self.executor.add_node(self.node)
-        self.records: list[dict[str, str]] = []
-        self.final: tuple[str, dict[str, str]] | None = None
-        self.first_step_at: float | None = None
-        self.final_at: float | None = None
-        self.bar: Any = None
-        if progress:
-            from tqdm import tqdm
-
-            self.bar = tqdm(total=episodes, desc=name, unit="ep", dynamic_ncols=True)
+        self.log = RunLog(episode_progress(episodes, name) if progress else None)
 
     def _on_event(self, msg: Any) -> None:
         from swarm_nf_ros.ros.convert import event_from_msg
 
-        _, kind, values = event_from_msg(msg)
-        if kind == "start" and self.first_step_at is None:
-            self.first_step_at = time.monotonic()
-        elif kind == "end":
-            self.records.append(values)
-            if self.bar is not None:
-                self.bar.update(1)
-                self.bar.set_postfix(steps=values.get("steps"), refresh=False)
-        elif kind in ("finished", "aborted"):
-            self.final = (kind, values)
-            self.final_at = time.monotonic()
+        try:
+            _, event = event_from_msg(msg)
+        except EventError as exc:
+            self.node.get_logger().warning(f"ignored episode event: {exc}",
+                                           throttle_duration_sec=5.0)
+            return
+        self.log.on_event(event, time.monotonic())
 
     def spin_once(self, timeout_s: float) -> None:
         self.executor.spin_once(timeout_sec=timeout_s)
@@ -208,8 +246,7 @@ class _Monitor:
         peer exits at the same moment."""
         import rclpy
 
-        if self.bar is not None:
-            self.bar.close()
+        self.log.close()
         if not destroy:
             _LINGERING.append(self)
             return
@@ -286,13 +323,14 @@ def _launch_processes(
         monitor.close(destroy=False)
     codes = {name: p.returncode for name, p in procs.items()}
     remove_stale_shm()  # what the children's hard exit left in /dev/shm
-    return _report(opts, monitor, codes, domain_id, t0, stop.requested)
+    return _report(opts, monitor.log, codes, domain_id, t0, stop.requested)
 
 
 def _launch_in_process(opts: LaunchOptions, domain_id: int, stop: _StopRequest) -> int:
     from rclpy.parameter import Parameter
 
-    from swarm_nf_ros.ros.runtime import run_in_process, spin_until
+    from swarm_nf_ros.ros.runtime import spin_until
+    from swarm_nf_ros.ros.system import run_in_process
 
     def as_params(values: dict[str, Any]) -> list[Parameter]:
         return [Parameter(k, value=v) for k, v in values.items()]
@@ -320,7 +358,7 @@ def _launch_in_process(opts: LaunchOptions, domain_id: int, stop: _StopRequest) 
             for agent in run.agents:
                 agent.on_shutdown()
         else:
-            spin_until(run.executor, lambda: monitor.final is not None, 2.0)  # the last events
+            spin_until(run.executor, lambda: monitor.log.final is not None, 2.0)  # the last events
     finally:
         monitor.close()
         run.close()
@@ -328,60 +366,79 @@ def _launch_in_process(opts: LaunchOptions, domain_id: int, stop: _StopRequest) 
              **{f"agent_{a.index}": 0 for a in run.agents}}
     if run.recorder is not None:
         codes["recorder"] = 1 if run.recorder.error else 0
-    return _report(opts, monitor, codes, domain_id, t0, stop.requested)
+    return _report(opts, monitor.log, codes, domain_id, t0, stop.requested)
 
 
-def _rate(episodes: list[dict[str, Any]], monitor: _Monitor) -> float | None:
-    """Lockstep steps per wall second, from the first episode start to the end event."""
-    if monitor.first_step_at is None or monitor.final_at is None:
-        return None
-    elapsed = monitor.final_at - monitor.first_step_at
-    return round(sum(e["steps"] for e in episodes) / elapsed, 1) if elapsed > 0 else None
+@dataclass(frozen=True)
+class RunReport:
+    """``run.json``: how a launched run went."""
+
+    scenario: str
+    mode: Literal["processes", "in-process"]
+    domain_id: int
+    episodes: tuple[EpisodeRecord, ...]
+    end: str
+    """``finished``, ``aborted``, or ``none`` when the world announced neither."""
+    error: str | None
+    """Why the world aborted the run."""
+    startup_s: float | None
+    """From the launch to the first episode's start."""
+    wall_s: float
+    steps_per_s: float | None
+    """Lockstep steps per wall second, from the first start to the end."""
+    exit: Mapping[str, int | None]
+    """Each node's exit status (negative: killed by that signal; None: never ended)."""
+    bag: str | None
+
+    def as_json(self) -> dict[str, Any]:
+        episodes = [{"episode": r.episode, "steps": r.steps, "capped": r.capped,
+                     "timeouts": r.timeouts} for r in self.episodes]
+        return {**{f.name: getattr(self, f.name) for f in dataclasses.fields(self)},
+                "episodes": episodes, "exit": dict(self.exit)}
+
+
+def write_run_report(path: Path, report: RunReport) -> None:
+    """Write ``run.json``."""
+    path.write_text(json.dumps(report.as_json(), indent=1))
 
 
 def _report(
     opts: LaunchOptions,
-    monitor: _Monitor,
+    log: RunLog,
     codes: Mapping[str, int | None],
     domain_id: int,
     t0: float,
     interrupted: bool,
 ) -> int:
-    final_kind, final = monitor.final or ("none", {})
-    episodes = [
-        {"episode": int(r["episode"]), "steps": int(r["steps"]),
-         "capped": r["capped"] == "True", "timeouts": int(r["timeouts"])}
-        for r in monitor.records
-    ]
     wall_s = round(time.monotonic() - t0, 3)
-    bag = None if opts.bag_root is None else str(opts.bag_root / opts.bag_name)
-    record: dict[str, Any] = {
-        "scenario": opts.scenario.name,
-        "mode": "in-process" if opts.in_process else "processes",
-        "domain_id": domain_id,
-        "episodes": episodes,
-        "end": final_kind,
-        "error": final.get("error"),
-        "startup_s": None if monitor.first_step_at is None else round(monitor.first_step_at - t0, 3),
-        "wall_s": wall_s,
-        "steps_per_s": _rate(episodes, monitor),
-        "exit": codes,
-        "bag": bag,
-    }
-    (opts.out_dir / "run.json").write_text(json.dumps(record, indent=1))
+    final = log.final
+    report = RunReport(
+        scenario=opts.scenario.name,
+        mode="in-process" if opts.in_process else "processes",
+        domain_id=domain_id,
+        episodes=tuple(log.records),
+        end="none" if final is None else final.kind.value,
+        error=final.error if isinstance(final, RunAborted) else None,
+        startup_s=None if log.first_step_at is None else round(log.first_step_at - t0, 3),
+        wall_s=wall_s,
+        steps_per_s=log.steps_per_s(),
+        exit=dict(codes),
+        bag=None if opts.bag_root is None else str(opts.bag_root / opts.bag_name),
+    )
+    write_run_report(opts.out_dir / "run.json", report)
     failed = {n: c for n, c in codes.items() if c != 0}
-    steps = [e["steps"] for e in episodes]
+    steps = [r.steps for r in report.episodes]
     print(f"{len(steps)} episode(s) in {wall_s:.1f} s; last steps: {steps[-5:]}")
-    print(f"wrote {opts.out_dir / 'run.json'}" + (f"; bag {bag}" if bag else ""))
+    print(f"wrote {opts.out_dir / 'run.json'}" + (f"; bag {report.bag}" if report.bag else ""))
     if interrupted:
         print("ERROR: interrupted; every node was stopped", file=sys.stderr)
         return 130
-    if record["error"]:
-        print(f"ERROR: world: {record['error']}", file=sys.stderr)
+    if report.error:
+        print(f"ERROR: world: {report.error}", file=sys.stderr)
     for name, code in failed.items():
         print(f"ERROR: {name} failed ({_describe_exit(code)}); log: "
               f"{opts.out_dir / 'logs' / (name + '.log')}", file=sys.stderr)
-    return 1 if failed or record["error"] else 0
+    return 1 if failed or report.error else 0
 
 
 def launch(opts: LaunchOptions) -> int:
@@ -441,9 +498,9 @@ class _StopRequest:
     """SIGINT or SIGTERM stops a run: every child is stopped and the report written.
 
     The handler only sets a flag that the launcher's loops test between short spins. Raising
-    KeyboardInterrupt from it instead would land wherever the main thread happens to be, which
-    includes rclpy callbacks and executor internals; a clean-clone CI run once lost it there
-    and exited 1 instead of 130.
+    KeyboardInterrupt from it instead would land wherever the main thread happens to be, rclpy
+    callbacks and executor internals included, where it can be swallowed or turned into another
+    error, and the run would not end as interrupted (exit 130).
     """
 
     def __init__(self) -> None:

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Any
 
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType
 from rclpy.exceptions import InvalidParameterTypeException, ParameterUninitializedException
@@ -15,12 +15,17 @@ from rclpy.parameter import Parameter
 
 from swarm_nf_ros.config import ScenarioConfig, apply_overrides, load_yaml, parse_override
 from swarm_nf_ros.errors import ConfigError
-from swarm_nf_ros.ros.topics import STEP_QOS
+from swarm_nf_ros.ros.lockstep import LockstepConfig
 from swarm_nf_ros.scenarios import get_scenario
 
-__all__ = ["AgentSettings", "WorldSettings", "read_agent_settings", "read_world_settings"]
-
-Mode = Literal["lockstep", "realtime"]
+__all__ = [
+    "AgentSettings",
+    "RecorderSettings",
+    "WorldSettings",
+    "read_agent_settings",
+    "read_recorder_settings",
+    "read_world_settings",
+]
 
 # name: (default or type, description)
 _SCENARIO_PARAMS: dict[str, tuple[Any, str]] = {
@@ -53,20 +58,32 @@ _AGENT_PARAMS: dict[str, tuple[Any, str]] = {
     "recorder": (False, "a recorder records the run: subscribe to the poses (which the world "
                  "waits on) only once the recorder is matched on this agent's topics"),
 }
+_RECORDER_PARAMS: dict[str, tuple[Any, str]] = {
+    "bag_root": ("msg_bags", "folder of the bags"),
+    "bag_name": ("", "bag name; default <scenario>-<time>"),
+    "background": (False, "once every topic is matched, run this process's threads in "
+                   "SCHED_IDLE (only for a recorder in a process of its own)"),
+    "writer_process": (False, "write the bag from a child process (for a recorder that "
+                       "shares an executor with the lockstep nodes)"),
+}
 
 
 @dataclass(frozen=True)
 class WorldSettings:
     scenario: ScenarioConfig
-    mode: Mode
-    step_period_ns: int
-    rate_hz: float
-    action_timeout: float
-    start_timeout: float
-    max_missed: int
-    recorder: bool
-    recorder_window: int
-    recorder_timeout: float
+    lockstep: LockstepConfig
+    """How the world steps (mode, timeouts, the recorder window)."""
+
+
+@dataclass(frozen=True)
+class RecorderSettings:
+    scenario: ScenarioConfig
+    """The run's scenario: which topics there are, and the bag's description."""
+    bag_root: str
+    bag_name: str
+    """Empty: ``<scenario>-<time>``."""
+    background: bool
+    writer_process: bool
 
 
 @dataclass(frozen=True)
@@ -123,28 +140,32 @@ def _positive(name: str, value: float) -> None:
 def read_world_settings(node: Node) -> WorldSettings:
     values = _declare(node, {**_SCENARIO_PARAMS, **_WORLD_PARAMS})
     scenario = _scenario(values)
-    if values["mode"] not in ("lockstep", "realtime"):
-        raise ConfigError(f"parameter mode: must be lockstep or realtime, got {values['mode']!r}")
-    for name in ("step_period", "rate_hz", "action_timeout", "start_timeout", "recorder_timeout"):
-        _positive(name, values[name])
-    if values["max_missed"] < 1:
-        raise ConfigError(f"parameter max_missed: must be >= 1, got {values['max_missed']}")
-    if not 0 <= values["recorder_window"] < STEP_QOS.depth:
-        raise ConfigError(
-            f"parameter recorder_window: must be 0..{STEP_QOS.depth - 1} (below the writers' "
-            f"history of {STEP_QOS.depth} steps), got {values['recorder_window']}"
+    _positive("step_period", values["step_period"])
+    try:
+        lockstep = LockstepConfig(
+            mode=values["mode"],
+            step_period_ns=round(values["step_period"] * 1e9),
+            rate_hz=values["rate_hz"],
+            action_timeout=values["action_timeout"],
+            start_timeout=values["start_timeout"],
+            max_missed=values["max_missed"],
+            recorder=values["recorder"],
+            recorder_window=values["recorder_window"],
+            recorder_timeout=values["recorder_timeout"],
         )
-    return WorldSettings(
-        scenario=scenario,
-        mode=values["mode"],
-        step_period_ns=round(values["step_period"] * 1e9),
-        rate_hz=values["rate_hz"],
-        action_timeout=values["action_timeout"],
-        start_timeout=values["start_timeout"],
-        max_missed=values["max_missed"],
-        recorder=values["recorder"],
-        recorder_window=values["recorder_window"],
-        recorder_timeout=values["recorder_timeout"],
+    except ConfigError as exc:  # its fields are named as the parameters are
+        raise ConfigError(f"parameter {exc}") from None
+    return WorldSettings(scenario=scenario, lockstep=lockstep)
+
+
+def read_recorder_settings(node: Node) -> RecorderSettings:
+    values = _declare(node, {**_SCENARIO_PARAMS, **_RECORDER_PARAMS})
+    return RecorderSettings(
+        scenario=_scenario(values),
+        bag_root=values["bag_root"],
+        bag_name=values["bag_name"],
+        background=values["background"],
+        writer_process=values["writer_process"],
     )
 
 

@@ -6,14 +6,14 @@ are in (or on SIGINT/SIGTERM).
 
 The recording subscriptions ("taps") are not handed to the executor: a timer takes whatever
 they hold every :data:`DRAIN_PERIOD_S` and writes it in order of reception, each message stamped
-with the time DDS received it. Dispatching every message as a callback of its own cost the
-lockstep rate about a third in one process (8 extra callbacks per step with 2 agents); a batch
-costs a few microseconds per message. Signals do not interrupt a batch: the node scripts stop
-on a flag, between callbacks (swarm_nf_ros.ros.runtime).
+with the time DDS received it. A batch costs a few microseconds per message, far less than an
+executor callback per message, and in one process the recorder shares its executor with the
+lockstep nodes. Signals do not interrupt a batch: the node scripts stop on a flag, between
+callbacks (swarm_nf_ros.ros.runtime).
 
 After each batch holding /clock messages the recorder publishes the last of them on
 ``/recorder/progress`` (not recorded), and a lockstep world holds its steps while it would run
-more than ``recorder_window`` steps ahead of it (swarm_nf_ros.ros.world_node).
+more than ``recorder_window`` steps ahead of it (swarm_nf_ros.ros.lockstep).
 
 DDS keeps what the recorder has received but not yet taken (up to :data:`RECORD_DEPTH` messages
 per topic); messages it reports lost (a recorder that fell further behind than the writers'
@@ -22,15 +22,12 @@ history) are counted, logged and written into the bag's metadata (``swarm_nf.los
 With ``background: true`` (what ``swarm-nf run`` sets for the recorder's own process, unless
 ``--foreground-recorder``) the recorder moves every thread of its process, DDS's receive threads
 included, into Linux's SCHED_IDLE class once it has matched every topic: it then runs only on a
-core the lockstep nodes leave idle, which on two otherwise idle cores cut what recording costs
-with two to eight agent processes from 15-26% of the lockstep rate to 3-5%
-(benchmarks/bench_ros.py). It is set after start-up, not before: an idle-class recorder on a
-busy machine took more than the world's 30 s start timeout to subscribe. Such a recorder keeps
-up only because the world waits for it (the progress topic above): without that, one other busy
-process on two cores made it fall further behind than the writers' history within a second and
-lose messages. Where other work keeps every core busy, a background recorder slows the run
-instead (two busy loops on two cores: 11 times slower than at normal priority), which is why
-``swarm-nf run`` asks for it only on a CPU that is mostly idle (swarm_nf_ros.ros.launch).
+core the lockstep nodes leave idle, and keeps up because the world waits for it (the progress
+topic above). It is set after start-up, not before, so that an idle-class recorder on a busy
+machine cannot hold up the start. Where other work keeps every core busy, an idle-class
+recorder slows the run instead, which is why ``swarm-nf run`` asks for it only on a CPU that is
+mostly idle (swarm_nf_ros.ros.launch). ``benchmarks/bench_ros.py`` measures what recording
+costs.
 """
 
 from __future__ import annotations
@@ -38,14 +35,12 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import struct
 import sys
 import time
 from collections.abc import Iterator, Sequence
 from functools import partial
 from typing import Any
 
-from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseArray, TwistStamped, Vector3Stamped
 from rclpy.event_handler import SubscriptionEventCallbacks
@@ -54,14 +49,15 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile
 from rclpy.subscription import Subscription
 from rclpy.task import Future
-from rcl_interfaces.msg import ParameterDescriptor
 from rosgraph_msgs.msg import Clock
 
-from swarm_nf_ros.bag.writer import BagWriter, QosSpec
+from swarm_nf_ros.bag.description import LOST_MESSAGES, RunDescription
+from swarm_nf_ros.bag.writer import BagSink, BagWriter, QosSpec
 from swarm_nf_ros.bag.writer_process import BagWriterProcess
-from swarm_nf_ros.config import to_mapping
 from swarm_nf_ros.ros import convert
-from swarm_nf_ros.ros.params import _SCENARIO_PARAMS, _declare, _scenario
+from swarm_nf_ros.ros.events import EventError, RunAborted, RunFinished
+from swarm_nf_ros.ros.params import RecorderSettings, read_recorder_settings
+from swarm_nf_ros.ros.runtime import node_main
 from swarm_nf_ros.ros.topics import (
     CLOCK,
     EPISODE,
@@ -138,13 +134,6 @@ def system_topics(n_agents: int) -> list[tuple[str, type, QoSProfile]]:
     return topics
 
 
-def _clock_of(cdr: bytes) -> Clock:
-    """The rosgraph_msgs/Clock in ``cdr`` (after the 4-byte encapsulation header: int32 sec,
-    uint32 nanosec, in the byte order the header's second byte names)."""
-    sec, nanosec = struct.unpack_from("<iI" if cdr[1] == 1 else ">iI", cdr, 4)
-    return Clock(clock=Time(sec=sec, nanosec=nanosec))
-
-
 def _drained(_msg: bytes) -> None:
     raise AssertionError("a recorder tap was dispatched by an executor")
 
@@ -164,36 +153,14 @@ class RecorderNode(Node):
     ) -> None:
         super().__init__("recorder", context=context,
                          parameter_overrides=list(parameter_overrides or []))
-        values = _declare(self, _SCENARIO_PARAMS)
-        scenario = _scenario(values)
-        root = self.declare_parameter(
-            "bag_root", "msg_bags", ParameterDescriptor(description="folder of the bags")
-        ).value
-        name = self.declare_parameter(
-            "bag_name", "", ParameterDescriptor(description="bag name; default <scenario>-<time>")
-        ).value or default_bag_name(scenario.name)
-        self._background = bool(self.declare_parameter(
-            "background", False, ParameterDescriptor(
-                description="once every topic is matched, run this process's threads in "
-                "SCHED_IDLE (only for a recorder in a process of its own)")
-        ).value)
-        in_child = bool(self.declare_parameter(
-            "writer_process", False, ParameterDescriptor(
-                description="write the bag from a child process (for a recorder that shares "
-                "an executor with the lockstep nodes)")
-        ).value)
-        n = scenario.world.n_agents
-        self.writer: BagWriter | BagWriterProcess = (BagWriterProcess if in_child else BagWriter)(
-            root, name,
-            custom_data={
-                "swarm_nf.scenario": scenario.name,
-                "swarm_nf.agents": str(n),
-                "swarm_nf.episodes": str(scenario.experiment.episodes),
-                "swarm_nf.seed": str(scenario.experiment.seed),
-                "swarm_nf.min_dis": repr(scenario.rewards.min_dis),
-                "swarm_nf.max_dis": repr(scenario.rewards.max_dis),
-                "swarm_nf.world": json.dumps(to_mapping(scenario.world)),
-            },
+        self.settings: RecorderSettings = read_recorder_settings(self)
+        s = self.settings
+        n = s.scenario.world.n_agents
+        name = s.bag_name or default_bag_name(s.scenario.name)
+        custom = RunDescription.of_scenario(s.scenario).custom_data()
+        self.writer: BagSink = (
+            BagWriterProcess(s.bag_root, name, custom) if s.writer_process
+            else BagWriter(s.bag_root, name, custom)
         )
         self.lost: dict[str, int] = {}
         """Messages DDS reported lost to the recorder, per topic (also in the bag's metadata)."""
@@ -254,7 +221,7 @@ class RecorderNode(Node):
         self.writer.flush()
         self._last_message_at = time.monotonic()
         if clock is not None:
-            self._progress.publish(_clock_of(clock))
+            self._progress.publish(convert.clock_msg(convert.clock_ns_from_cdr(clock)))
 
     def _on_lost(self, topic: str, status: Any) -> None:
         """DDS reports messages this reader never got (its writer no longer held them)."""
@@ -282,11 +249,16 @@ class RecorderNode(Node):
         self._tap(*self._deferred)
         self._deferred = None
         self._join_timer.cancel()
-        if self._background:
+        if self.settings.background:
             self.get_logger().info(_into_background())
 
     def _on_event(self, msg: DiagnosticArray) -> None:
-        if convert.event_from_msg(msg)[1] in ("finished", "aborted") and self._ended_at is None:
+        try:
+            _, event = convert.event_from_msg(msg)
+        except EventError as exc:
+            self.get_logger().warning(f"ignored episode event: {exc}", throttle_duration_sec=5.0)
+            return
+        if isinstance(event, (RunFinished, RunAborted)) and self._ended_at is None:
             self._ended_at = time.monotonic()
 
     def _check_end(self) -> None:
@@ -305,7 +277,7 @@ class RecorderNode(Node):
         if not self.done.done():
             self._drain()
             if self.lost:
-                self.writer.set_custom("swarm_nf.lost_messages", json.dumps(self.lost))
+                self.writer.set_custom(LOST_MESSAGES, json.dumps(self.lost))
                 self.error = (f"{sum(self.lost.values())} message(s) lost "
                               f"({', '.join(f'{t}: {n}' for t, n in self.lost.items())}); "
                               "the bag holds the rest")
@@ -315,8 +287,6 @@ class RecorderNode(Node):
 
 
 def main(argv: Sequence[str] | None = None, *, hard_exit: bool = False) -> int:
-    from swarm_nf_ros.ros.runtime import node_main
-
     parser = argparse.ArgumentParser(
         prog="recorder",
         description="Record every topic of a run into msg_bags/<name>/ (rosbag2 layout, MCAP). "

@@ -1,4 +1,6 @@
-"""Spinning the nodes: one node per process (the scripts), or all of them on one executor."""
+"""Spinning nodes: executors, spinning until a condition or a future, a node script's main(), and
+the process plumbing around it. It knows no concrete node (the run of every node in one process
+is :mod:`swarm_nf_ros.ros.system`)."""
 
 from __future__ import annotations
 
@@ -7,10 +9,9 @@ import os
 import signal
 import sys
 import time
-from collections.abc import Callable, Mapping, Sequence
-from pathlib import Path
-from dataclasses import dataclass, field
 import typing
+from collections.abc import Callable, Sequence
+from pathlib import Path
 from typing import Any, Protocol
 
 import rclpy
@@ -18,15 +19,20 @@ from rclpy.context import Context
 from rclpy.exceptions import ParameterException
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 
 from swarm_nf_ros.errors import SwarmNfError
 
 __all__ = [
-    "InProcessRun", "make_executor", "node_main", "run_in_process", "run_single_node", "spin_until",
+    "DISCOVERY_PROFILE",
+    "make_executor",
+    "node_main",
+    "remove_stale_shm",
+    "run_single_node",
+    "spin_until",
     "spin_until_done",
+    "use_fast_discovery",
 ]
 
 EXIT_FAILED = 1
@@ -170,8 +176,8 @@ def run_single_node(
 
     ``hard_exit`` ends the process with ``os._exit`` once the work is saved and the output
     flushed, skipping the node's DDS teardown: Fast DDS 2.14 can busy-spin forever in
-    ``destroy_node`` when a peer process exits at the same moment (seen in about 1 of 20
-    two-process runs), and a process that is about to end loses nothing by not tearing down.
+    ``destroy_node`` when a peer process exits at the same moment, and a process that is about
+    to end loses nothing by not tearing down.
     """
     code = _run_single_node(factory, argv, label, destroy=not hard_exit)
     if hard_exit:
@@ -185,7 +191,9 @@ class RunnableNode(Protocol):
     """What the scripts need of a node: the world and the agent both provide it."""
 
     done: Future
-    error: str | None
+
+    @property
+    def error(self) -> str | None: ...
 
     def ready_to_exit(self) -> bool: ...
 
@@ -249,74 +257,3 @@ def _run_single_node(
         if node is not None and destroy:
             node.destroy_node()
         rclpy.try_shutdown()
-
-
-@dataclass
-class InProcessRun:
-    """The nodes of one run on one executor, in their own context."""
-
-    context: Context
-    executor: Executor
-    world: Any
-    agents: list[Any] = field(default_factory=list)
-    recorder: Any = None
-
-    def _nodes(self) -> list[Any]:
-        return [*self.agents, self.world, *([self.recorder] if self.recorder else [])]
-
-    def finished(self) -> bool:
-        return all(node.done.done() for node in self._nodes())
-
-    def spin(self, timeout_s: float | None = None) -> bool:
-        return spin_until(self.executor, self.finished, timeout_s)
-
-    def close(self) -> None:
-        if self.recorder is not None:
-            self.recorder.on_shutdown()
-        for node in self._nodes():
-            self.executor.remove_node(node)
-            node.destroy_node()
-        self.executor.shutdown()
-        rclpy.try_shutdown(context=self.context)
-
-
-def run_in_process(
-    params: Sequence[Parameter],
-    *,
-    domain_id: int,
-    agent_params: Mapping[int, Sequence[Parameter]] | None = None,
-    world_params: Sequence[Parameter] = (),
-    recorder_params: Sequence[Parameter] | None = None,
-    executor_kind: str | None = None,
-) -> InProcessRun:
-    """Build the world and every agent in a fresh context on ``domain_id``; spin with
-    :meth:`InProcessRun.spin`. ``params`` go to every node (the shared ``/**`` keys)."""
-    from swarm_nf_ros.ros.agent_node import AgentNode
-    from swarm_nf_ros.ros.world_node import WorldNode
-
-    context = Context()
-    rclpy.init(context=context, domain_id=domain_id)
-    recorder = None
-    try:
-        if recorder_params is not None:
-            from swarm_nf_ros.ros.recorder import RecorderNode
-
-            recorder = RecorderNode(
-                context=context, parameter_overrides=[*params, *recorder_params]
-            )
-        world = WorldNode(context=context, parameter_overrides=[*params, *world_params])
-        agents = [
-            AgentNode(
-                i, context=context,
-                parameter_overrides=[*params, *(agent_params or {}).get(i, ())],
-            )
-            for i in range(world.n_agents)
-        ]
-    except BaseException:
-        rclpy.try_shutdown(context=context)
-        raise
-    executor = make_executor(context, executor_kind)
-    run = InProcessRun(context, executor, world, agents, recorder)
-    for node in run._nodes():
-        executor.add_node(node)
-    return run

@@ -1,17 +1,9 @@
 """``world_node``: the arena, the rewards and sim time, as one rclpy node named ``world``.
 
-Lockstep protocol (``mode: lockstep``): the world starts only when every agent is matched on
-every topic; then, for each step t, it publishes each travelling agent's reward (with a
-:class:`Status`) and all poses, stamped with sim time t * step_period, and waits for every
-travelling agent's action stamped t. An action missing after ``action_timeout`` counts as
-"stay"; after ``max_missed`` in a row the agent is declared lost and the run is aborted with a
-report. In ``mode: realtime`` the world steps at ``rate_hz`` with each agent's latest action.
-
-When a recorder records the run (``recorder: true``), the lockstep world also holds a step while
-it would run more than ``recorder_window`` steps ahead of the last /clock the recorder reports
-written on ``/recorder/progress``: a recorder starved of CPU then slows the run instead of
-falling further behind than the writers' history and losing messages. A recorder that reports
-nothing for ``recorder_timeout`` seconds while the world holds is no longer waited for.
+The stepping protocol (lockstep or realtime, timeouts, lost agents, holding for the recorder)
+is :class:`~swarm_nf_ros.ros.lockstep.Lockstep`; this node is its adapter: it creates the
+publishers, subscriptions and timers, asks the ROS graph who is matched, converts messages
+(:mod:`swarm_nf_ros.ros.convert`) and publishes what the state machine returns.
 """
 
 from __future__ import annotations
@@ -33,7 +25,19 @@ from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 
 from swarm_nf_ros.ros import convert
+from swarm_nf_ros.ros.events import EpisodeRecord
+from swarm_nf_ros.ros.lockstep import (
+    Done,
+    Lockstep,
+    Log,
+    Output,
+    Phase,
+    SendEvent,
+    SendReward,
+    SendState,
+)
 from swarm_nf_ros.ros.params import WorldSettings, read_world_settings
+from swarm_nf_ros.ros.runtime import node_main
 from swarm_nf_ros.ros.topics import (
     CLOCK,
     EPISODE,
@@ -42,21 +46,17 @@ from swarm_nf_ros.ros.topics import (
     PROGRESS_QOS,
     RECORDER_PROGRESS,
     STEP_QOS,
-    Status,
     action_topic,
     agent_name,
     agent_namespace,
     reward_topic,
 )
-from swarm_nf_ros.world import Action, make_world
+from swarm_nf_ros.world import make_world
 
-__all__ = ["EpisodeRecord", "WorldNode", "main"]
+__all__ = ["WorldNode", "main"]
 
 _TICK_S = 0.01
-
-
-class EpisodeRecord(dict[str, Any]):
-    """What the world reports of one episode: episode, steps, capped, arrivals, timeouts."""
+"""How often the timeouts are checked (and, before the start, the ROS graph)."""
 
 
 class WorldNode(Node):
@@ -76,18 +76,16 @@ class WorldNode(Node):
             cli_args=list(cli_args) if cli_args is not None else None,
         )
         self.settings: WorldSettings = read_world_settings(self)
-        s = self.settings
-        sc = s.scenario
-        self.env = make_world(sc.world, sc.rewards, sc.learner.gamma)
+        sc = self.settings.scenario
+        cfg = self.settings.lockstep
+        env = make_world(sc.world, sc.rewards, sc.learner.gamma)
+        env.reset(seed=np.random.SeedSequence(sc.experiment.seed, spawn_key=(0,)))
         self._continuous = sc.world.space == "continuous"
-        self.env.reset(seed=np.random.SeedSequence(sc.experiment.seed, spawn_key=(0,)))
-        self.names = list(self.env.possible_agents)
+        self.lockstep = Lockstep(env, cfg, sc.experiment.episodes, time.monotonic())
+        self.names = self.lockstep.names
         self.n_agents = len(self.names)
-        self.episodes = sc.experiment.episodes
-        self.records: list[EpisodeRecord] = []
         self.done: Future = Future()
         """Completes at the end of the run; its result is None, or the error that stopped it."""
-        self.error: str | None = None
 
         self._clock_pub = self.create_publisher(Clock, CLOCK, STEP_QOS)
         self._poses_pub = self.create_publisher(PoseArray, POSES, STEP_QOS)
@@ -100,41 +98,35 @@ class WorldNode(Node):
             self.create_subscription(
                 TwistStamped, action_topic(i), partial(self._on_action, i), STEP_QOS
             )
-
-        self._phase = "waiting"
-        self._created = time.monotonic()
-        self._t = 0
-        """Global step counter: sim time is t * step_period and never goes back."""
-        self._episode = 0
-        self._actions: dict[str, Action] = {}
-        self._waiting: set[str] = set()
-        self._sent_at = 0.0
-        self._missed = [0] * self.n_agents
-        self._timeouts = 0
-        self._arrivals: list[int | None] = []
-        self._latest: dict[str, Action] = {}
-        self._gated = s.recorder and s.recorder_window > 0 and s.mode == "lockstep"
-        """Whether steps wait for the recorder (see the module docstring)."""
-        self._recorded_t = -1
-        """The last step the recorder reports written (its /clock)."""
-        self._recorded_at = time.monotonic()
-        self._held_since: float | None = None
-        self.holds = 0
-        """Steps the world held for the recorder."""
-        if self._gated:
+        if self.lockstep.gated:
             self.create_subscription(Clock, RECORDER_PROGRESS, self._on_progress, PROGRESS_QOS)
         self.create_timer(_TICK_S, self._tick)
-        if s.mode == "realtime":
-            self.create_timer(1.0 / s.rate_hz, self._realtime_step)
+        if cfg.mode == "realtime":
+            self.create_timer(1.0 / cfg.rate_hz, self._realtime_step)
         self.get_logger().info(
-            f"{sc.name}: {self.n_agents} agent(s), {self.episodes} episodes, seed "
-            f"{sc.experiment.seed}, {s.mode}; waiting for {', '.join(self.names)}"
+            f"{sc.name}: {self.n_agents} agent(s), {self.lockstep.episodes} episodes, seed "
+            f"{sc.experiment.seed}, {cfg.mode}; waiting for {', '.join(self.names)}"
         )
 
-    # --- start ------------------------------------------------------------------------------
+    @property
+    def records(self) -> list[EpisodeRecord]:
+        """Every episode so far."""
+        return self.lockstep.records
+
+    @property
+    def error(self) -> str | None:
+        """Why the run was aborted, or None."""
+        return self.lockstep.error
+
+    @property
+    def holds(self) -> int:
+        """Steps the world held for the recorder."""
+        return self.lockstep.holds
+
+    # --- the ROS graph ----------------------------------------------------------------------
 
     def missing_agents(self) -> list[str]:
-        """Agents not yet matched on every one of their topics."""
+        """Agents (and the recorder) not yet matched on every one of their topics."""
         on_poses = {
             (info.node_namespace, info.node_name)
             for info in self.get_subscriptions_info_by_topic(POSES)
@@ -148,7 +140,7 @@ class WorldNode(Node):
             )
             if not matched:
                 missing.append(name)
-        if self.settings.recorder and (
+        if self.settings.lockstep.recorder and (
             ("/", "recorder") not in on_poses or not self._publishers_matched()
         ):
             missing.append("recorder")
@@ -161,10 +153,6 @@ class WorldNode(Node):
         pubs += [(pub, reward_topic(i)) for i, pub in enumerate(self._reward_pubs)]
         return all(pub.get_subscription_count() >= self.count_subscribers(t) for pub, t in pubs)
 
-    def agents_present(self) -> bool:
-        """Any agent still has its action publisher in the graph."""
-        return any(self.count_publishers(action_topic(i)) for i in range(self.n_agents))
-
     def ready_to_exit(self) -> bool:
         """After the run: once every reader has acknowledged the last episode event."""
         return bool(self._event_pub.wait_for_all_acked(Duration(nanoseconds=20_000_000)))
@@ -172,195 +160,61 @@ class WorldNode(Node):
     def on_shutdown(self) -> None:
         """Ctrl-C or SIGTERM: nothing to save; the episode events already went out."""
 
+    # --- messages and timers in -------------------------------------------------------------
+
     def _tick(self) -> None:
-        if self._phase == "waiting":
-            missing = self.missing_agents()
-            if not missing:
-                self._phase = "running"
-                self._start_episode()
-            elif time.monotonic() - self._created > self.settings.start_timeout:
-                self._abort(
-                    f"start timeout after {self.settings.start_timeout:g} s: "
-                    f"not matched on every topic: {', '.join(missing)}"
-                )
-        elif self._phase == "running" and self.settings.mode == "lockstep":
-            if self._waiting and time.monotonic() - self._sent_at > self.settings.action_timeout:
-                self._time_out()
-            elif self._held_since is not None:
-                quiet = time.monotonic() - max(self._held_since, self._recorded_at)
-                if quiet > self.settings.recorder_timeout:
-                    self.get_logger().warning(
-                        f"the recorder reported nothing for {quiet:.1f} s: stepping on without "
-                        "waiting for it (it may lose messages)"
-                    )
-                    self._gated = False
-                    self._release()
-
-    # --- stepping ---------------------------------------------------------------------------
-
-    def _ns(self) -> int:
-        return self._t * self.settings.step_period_ns
-
-    def _start_episode(self) -> None:
-        if self._episode:
-            self._t += 1
-        self._episode += 1
-        obs, _ = self.env.reset()
-        self._timeouts = 0
-        self._arrivals = [None] * self.n_agents
-        ns = self._ns()
-        self._event("start", {"episode": self._episode, "step": 0})
-        for i, pub in enumerate(self._reward_pubs):
-            pub.publish(convert.reward_msg(ns, 0.0, Status.START, self._episode))
-        self._publish_state(ns)
-        self._await_actions()
-
-    def _await_actions(self) -> None:
-        self._actions = {}
-        self._waiting = set(self.env.agents)
-        self._sent_at = time.monotonic()
+        lockstep, now = self.lockstep, time.monotonic()
+        if lockstep.phase is Phase.WAITING:
+            self._apply(lockstep.check_start(now, self.missing_agents()))
+        else:
+            self._apply(lockstep.tick(now))
 
     def _on_action(self, index: int, msg: TwistStamped) -> None:
-        name = self.names[index]
         try:
             ns, action = convert.action_from_msg(msg, self._continuous)
         except ValueError as exc:
-            self.get_logger().warning(f"{name}: ignored action: {exc}", throttle_duration_sec=5.0)
-            return
-        if self._phase != "running":
-            return
-        if self.settings.mode == "realtime":
-            self._latest[name] = action
-            return
-        if ns != self._ns() or name not in self._waiting:
-            return  # late (already counted as stay) or duplicate
-        self._actions[name] = action
-        self._missed[index] = 0
-        self._waiting.discard(name)
-        if not self._waiting:
-            self._advance()
-
-    def _time_out(self) -> None:
-        for name in sorted(self._waiting):
-            i = self.names.index(name)
-            self._actions[name] = None
-            self._missed[i] += 1
-            self._timeouts += 1
             self.get_logger().warning(
-                f"{name}: no action within {self.settings.action_timeout:g} s, counted as stay",
-                throttle_duration_sec=10.0,
-            )
-            if self._missed[i] >= self.settings.max_missed:
-                self._abort(
-                    f"{name} lost: no action for {self._missed[i]} steps in a row "
-                    f"(episode {self._episode}, step {self.env.step_count})"
-                )
-                return
-        self._waiting.clear()
-        self._advance()
-
-    def _ahead_of_recorder(self) -> bool:
-        """The next step would be more than ``recorder_window`` steps past the recorder's."""
-        return self._gated and self._t + 1 - self._recorded_t > self.settings.recorder_window
-
-    def _advance(self) -> None:
-        """Step, unless that would run too far ahead of the recorder: then hold until it
-        reports progress (:meth:`_on_progress`)."""
-        if self._ahead_of_recorder():
-            self._held_since = time.monotonic()
-            self.holds += 1
+                f"{self.names[index]}: ignored action: {exc}", throttle_duration_sec=5.0)
             return
-        self._step()
+        self._apply(self.lockstep.on_action(time.monotonic(), index, ns, action))
 
     def _on_progress(self, msg: Clock) -> None:
-        self._recorded_t = convert.stamp_ns(msg.clock) // self.settings.step_period_ns
-        self._recorded_at = time.monotonic()
-        if self._held_since is not None and self._phase == "running" and (
-            not self._ahead_of_recorder()
-        ):
-            self._release()
-
-    def _release(self) -> None:
-        """Take the step that was held for the recorder."""
-        self._held_since = None
-        self._step()
+        self._apply(self.lockstep.on_progress(time.monotonic(), convert.clock_from_msg(msg)))
 
     def _realtime_step(self) -> None:
-        if self._phase == "running":
-            self._actions = {a: self._latest.get(a) for a in self.env.agents}
-            self._step()
+        self._apply(self.lockstep.realtime_step(time.monotonic()))
 
-    def _step(self) -> None:
-        env = self.env
-        _obs, rewards, terms, truncs, _ = env.step(self._actions)
-        self._t += 1
-        ns = self._ns()
-        arrived = []
-        for name, r in rewards.items():
-            i = self.names.index(name)
-            status = (
-                Status.ARRIVED if terms[name]
-                else Status.TRUNCATED if truncs[name]
-                else Status.TRAVELLING
-            )
-            self._reward_pubs[i].publish(convert.reward_msg(ns, r, status, self._episode))
-            if terms[name]:
-                arrived.append(i)
-        self._publish_state(ns)
-        for i in arrived:
-            self._arrivals[i] = env.step_count
-            self._event("arrival", {"episode": self._episode, "agent": i, "step": env.step_count})
-        if env.agents:
-            self._await_actions()
+    # --- what the state machine asks for -----------------------------------------------------
+
+    def _apply(self, outputs: list[Output]) -> None:
+        for out in outputs:
+            if type(out) is SendReward:
+                self._reward_pubs[out.index].publish(
+                    convert.reward_msg(out.ns, out.reward, out.status, out.episode))
+            elif type(out) is SendState:
+                self._poses_pub.publish(convert.poses_msg(out.ns, out.positions))
+                self._clock_pub.publish(convert.clock_msg(out.ns))  # last: no agent waits for it
+            elif type(out) is SendEvent:
+                self._event_pub.publish(convert.event_msg(out.ns, out.event))
+            elif type(out) is Log:
+                self._log(out.level, out.text, out.throttle_s)
+            elif type(out) is Done and not self.done.done():
+                self.done.set_result(out.error)
+
+    def _log(self, level: str, text: str, throttle_s: float) -> None:
+        logger = self.get_logger()
+        if level == "error":
+            logger.error(text)
+        elif level == "warning":
+            if throttle_s:
+                logger.warning(text, throttle_duration_sec=throttle_s)
+            else:
+                logger.warning(text)
         else:
-            self._end_episode()
-
-    def _publish_state(self, ns: int) -> None:
-        positions = [self.env.positions[a] for a in self.names]
-        self._poses_pub.publish(convert.poses_msg(ns, positions))
-        self._clock_pub.publish(convert.clock_msg(ns))  # last: no agent waits for /clock
-
-    def _end_episode(self) -> None:
-        record = EpisodeRecord(
-            episode=self._episode,
-            steps=self.env.step_count,
-            capped=any(a is None for a in self._arrivals),
-            arrivals=list(self._arrivals),
-            timeouts=self._timeouts,
-        )
-        self.records.append(record)
-        self._event("end", {**record, "arrivals": ",".join(
-            "" if a is None else str(a) for a in self._arrivals)})
-        if self._episode >= self.episodes:
-            self._finish()
-        else:
-            self._start_episode()
-
-    # --- the end ----------------------------------------------------------------------------
-
-    def _event(self, kind: str, values: dict[str, Any]) -> None:
-        self._event_pub.publish(convert.event_msg(self._ns(), kind, values))
-
-    def _finish(self) -> None:
-        self._phase = "done"
-        self._event("finished", {"episodes": self._episode, "steps": self._t})
-        held = f" (held {self.holds} times for the recorder)" if self.holds else ""
-        self.get_logger().info(f"finished {self._episode} episodes, {self._t} steps{held}")
-        if not self.done.done():
-            self.done.set_result(None)
-
-    def _abort(self, error: str) -> None:
-        self._phase = "done"
-        self.error = error
-        self.get_logger().error(error)
-        self._event("aborted", {"error": error, "episode": self._episode})
-        if not self.done.done():
-            self.done.set_result(error)
+            logger.info(text)
 
 
 def main(argv: Sequence[str] | None = None, *, hard_exit: bool = False) -> int:
-    from swarm_nf_ros.ros.runtime import node_main
-
     parser = argparse.ArgumentParser(
         prog="world_node",
         description="The arena, rewards and sim time. ROS parameters after --ros-args "

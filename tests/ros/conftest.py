@@ -1,18 +1,17 @@
 """ROS isolation: every test gets its own domain id and only talks over localhost."""
 
-import itertools
 import os
-import random
 
 import pytest
+
+# swarm_system: the package's own fixture (users enable it with pytest_plugins; a conftest below
+# the rootdir may not, so it is imported here).
+from swarm_nf_ros.ros.testing import next_domain_id, swarm_system  # noqa: F401
 
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.pop("ROS_DOMAIN_ID", None)
 
-# Domain ids 100-199, a random start per session so two suites on one machine rarely meet.
-_ids = itertools.count(random.Random(os.getpid()).randrange(100))
-
 
 @pytest.fixture
 def domain_id() -> int:
-    return 100 + next(_ids) % 100
+    return next_domain_id()

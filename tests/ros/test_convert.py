@@ -1,8 +1,22 @@
 from geometry_msgs.msg import TwistStamped
 
+import re
+
 import pytest
 
 from swarm_nf_ros.ros import convert
+from swarm_nf_ros.ros.events import (
+    AgentArrived,
+    EpisodeEnded,
+    EpisodeRecord,
+    EpisodeStarted,
+    EventError,
+    EventKind,
+    RunAborted,
+    RunFinished,
+    decode_event,
+    encode_event,
+)
 from swarm_nf_ros.ros.topics import Status
 
 
@@ -48,9 +62,51 @@ def test_action_that_is_not_a_grid_move():
         convert.action_from_msg(msg)
 
 
-def test_events_and_diagnostics_read_back():
-    ns, kind, values = convert.event_from_msg(convert.event_msg(3, "end", {"episode": 2, "steps": 70}))
-    assert (ns, kind, values) == (3, "end", {"episode": "2", "steps": "70"})
+EVENTS = [
+    EpisodeStarted(episode=1),
+    AgentArrived(episode=2, agent=1, step=57),
+    EpisodeEnded(EpisodeRecord(episode=2, steps=70, capped=True, arrivals=(None, 57), timeouts=1)),
+    EpisodeEnded(EpisodeRecord(episode=3, steps=9, capped=False, arrivals=(9,), timeouts=0)),
+    RunFinished(episodes=3, steps=82),
+    RunAborted(error="agent_1 lost: no action for 3 steps in a row", episode=3),
+]
+
+
+@pytest.mark.parametrize("event", EVENTS, ids=lambda e: type(e).__name__)
+def test_every_event_round_trips(event):
+    assert convert.event_from_msg(convert.event_msg(3, event)) == (3, event)
+
+
+def test_events_keep_the_wire_format_of_the_topic_table():
+    """The recorded bags and outside tools read these keys and spellings."""
+    msg = convert.event_msg(5, EVENTS[2])
+    assert convert.status_from_msg(msg) == (5, "end", {
+        "episode": "2", "steps": "70", "capped": "True", "arrivals": ",57", "timeouts": "1"})
+    assert encode_event(EVENTS[0]) == (EventKind.START, {"episode": "1", "step": "0"})
+    assert encode_event(EVENTS[5])[1] == {"error": EVENTS[5].error, "episode": "3"}
+
+
+@pytest.mark.parametrize(("kind", "values", "message"), [
+    ("begin", {}, "not an episode event: 'begin'"),
+    ("end", {"episode": "1"}, "end event: no key 'steps'"),
+    ("end", {"episode": "1", "steps": "4", "capped": "yes", "arrivals": "", "timeouts": "0"},
+     "capped is not True or False: 'yes'"),
+    ("arrival", {"episode": "x", "agent": "0", "step": "1"}, "episode is not an integer: 'x'"),
+])
+def test_an_event_that_is_none_is_refused_with_its_fault(kind, values, message):
+    with pytest.raises(EventError, match=re.escape(message)):
+        decode_event(kind, values)
+
+
+def test_diagnostics_read_back():
     diag = convert.diagnostics_msg(4, "agent_0", -0.1, 0.5, [36, 36], 1296, 2)
-    _, kind, values = convert.event_from_msg(diag)
+    ns, name, values = convert.status_from_msg(diag)
+    assert ns == 4 and name == ""
     assert float(values["td_error"]) == -0.1 and values["mfs"] == "36,36"
+
+
+def test_a_serialized_clock_reads_back_without_deserializing():
+    from rclpy.serialization import serialize_message
+
+    ns = 12_345 * 100_000_000 + 7
+    assert convert.clock_ns_from_cdr(serialize_message(convert.clock_msg(ns))) == ns

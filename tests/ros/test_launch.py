@@ -24,6 +24,13 @@ from rosgraph_msgs.msg import Clock
 from swarm_nf_ros.cli import main
 from swarm_nf_ros.ros import launch as launch_module
 from swarm_nf_ros.ros.convert import event_from_msg
+from swarm_nf_ros.ros.events import (
+    EpisodeEnded,
+    EpisodeRecord,
+    EpisodeStarted,
+    RunAborted,
+    RunFinished,
+)
 from swarm_nf_ros.ros.runtime import make_executor, remove_stale_shm, spin_until
 from swarm_nf_ros.ros.convert import stamp_ns
 from swarm_nf_ros.ros.topics import (
@@ -34,6 +41,38 @@ from swarm_nf_ros.ros.topics import (
     RECORDER_PROGRESS,
     STEP_QOS,
 )
+
+
+def test_the_run_log_follows_the_episode_events_into_run_json(tmp_path):
+    log = launch_module.RunLog()
+    first = EpisodeRecord(episode=1, steps=400, capped=True, arrivals=(None, 377), timeouts=2)
+    second = EpisodeRecord(episode=2, steps=90, capped=False, arrivals=(90, 88), timeouts=0)
+    for now, event in [(1.0, EpisodeStarted(1)), (1.5, EpisodeEnded(first)),
+                       (1.6, EpisodeStarted(2)), (2.0, EpisodeEnded(second)),
+                       (2.0, RunFinished(episodes=2, steps=491))]:
+        log.on_event(event, now)
+    assert log.records == [first, second] and log.final == RunFinished(2, 491)
+    assert log.steps_per_s() == 490.0
+    report = launch_module.RunReport(
+        scenario="paper-b-swarm", mode="processes", domain_id=7, episodes=tuple(log.records),
+        end="finished", error=None, startup_s=1.0, wall_s=2.5, steps_per_s=log.steps_per_s(),
+        exit={"world": 0, "agent_0": 0, "agent_1": -9}, bag=None,
+    )
+    launch_module.write_run_report(tmp_path / "run.json", report)
+    record = json.loads((tmp_path / "run.json").read_text())
+    assert list(record) == ["scenario", "mode", "domain_id", "episodes", "end", "error",
+                            "startup_s", "wall_s", "steps_per_s", "exit", "bag"]
+    assert record["episodes"] == [
+        {"episode": 1, "steps": 400, "capped": True, "timeouts": 2},
+        {"episode": 2, "steps": 90, "capped": False, "timeouts": 0},
+    ]
+    assert record["exit"] == {"world": 0, "agent_0": 0, "agent_1": -9}
+
+
+def test_an_aborted_run_is_reported_with_its_error():
+    log = launch_module.RunLog()
+    log.on_event(RunAborted(error="agent_1 lost", episode=3), 4.0)
+    assert log.final == RunAborted("agent_1 lost", 3) and log.steps_per_s() is None
 
 
 def _learner_arrays(path: Path) -> dict[str, np.ndarray]:
@@ -197,8 +236,8 @@ def _watching(domain_id: int, launcher: subprocess.Popen[str]) -> Iterator[_Watc
     watch = _Watch(executor)
 
     def on_event(msg):
-        _, kind, values = event_from_msg(msg)
-        watch.kinds.append(kind)
+        _, event = event_from_msg(msg)
+        watch.kinds.append(event.kind.value)
 
     def on_clock(msg):
         watch.ticks += 1

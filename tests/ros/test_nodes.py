@@ -3,14 +3,24 @@
 import numpy as np
 import pytest
 import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.context import Context
 from rclpy.parameter import Parameter
 
 from swarm_nf_ros.cli import load_scenario
 from swarm_nf_ros.errors import ConfigError
 from swarm_nf_ros.ros.agent_node import AgentNode
-from swarm_nf_ros.ros.runtime import make_executor, run_in_process, spin_until
-from swarm_nf_ros.ros.topics import action_topic, diagnostics_topic, reward_topic
+from swarm_nf_ros.ros.convert import event_from_msg
+from swarm_nf_ros.ros.events import AgentArrived, EpisodeEnded, EpisodeStarted, RunFinished
+from swarm_nf_ros.ros.runtime import make_executor, spin_until
+from swarm_nf_ros.ros.testing import SystemTimeout
+from swarm_nf_ros.ros.topics import (
+    EPISODE,
+    EVENT_QOS,
+    action_topic,
+    diagnostics_topic,
+    reward_topic,
+)
 from swarm_nf_ros.ros.world_node import WorldNode
 from swarm_nf_ros.train import make_run, run_episode
 
@@ -30,26 +40,22 @@ def _headless_steps(scenario, episodes, seed, overrides=()):
     return [run_episode(env, learners).steps for _ in range(episodes)], learners
 
 
-def test_lockstep_episodes_match_the_headless_runner(domain_id):
+def test_lockstep_episodes_match_the_headless_runner(swarm_system):
     overrides = ["world.max_steps=400"]
-    run = run_in_process(_params("paper-b-swarm", 4, 3, overrides), domain_id=domain_id)
-    try:
-        assert run.spin(timeout_s=60), "run did not finish within 60 s"
+    with swarm_system("paper-b-swarm", episodes=4, seed=3, overrides=overrides) as system:
+        result = system.wait_finished(timeout_s=60)
         steps, learners = _headless_steps("paper-b-swarm", 4, 3, overrides)
-        assert [r["steps"] for r in run.world.records] == steps
-        for node, learner in zip(run.agents, learners):
+        assert [e.steps for e in result.episodes] == steps and result.error is None
+        for node, learner in zip(system.agents, learners):
             assert np.array_equal(node.learner.v, learner.v)
             assert np.array_equal(node.learner.w, learner.w)
             assert node.episodes_done == 4
-    finally:
-        run.close()
 
 
-def test_no_agent_subscribes_to_another_agents_topics(domain_id):
-    run = run_in_process(_params("paper-c3", 1, 0, ["world.max_steps=50"]), domain_id=domain_id)
-    try:
-        world = run.world
-        assert spin_until(run.executor, lambda: not world.missing_agents(), 20)
+def test_no_agent_subscribes_to_another_agents_topics(swarm_system):
+    with swarm_system("paper-c3", episodes=1, overrides=["world.max_steps=50"]) as system:
+        world = system.world
+        system.wait_until(lambda: not world.missing_agents(), 20, "every agent matched")
         for i in range(3):
             for topic in (action_topic(i), reward_topic(i), diagnostics_topic(i)):
                 subscribers = {
@@ -61,9 +67,7 @@ def test_no_agent_subscribes_to_another_agents_topics(domain_id):
             # Each agent subscribes to exactly the world's poses, its reward and the events.
             subs = dict(world.get_subscriber_names_and_types_by_node(f"agent_{i}", f"/agent_{i}"))
             assert set(subs) == {"/swarm/poses", reward_topic(i), "/swarm/episode"}
-        assert run.spin(timeout_s=30)
-    finally:
-        run.close()
+        system.wait_finished(timeout_s=30)
 
 
 def test_start_timeout_names_the_missing_agents(domain_id):
@@ -84,23 +88,18 @@ def test_start_timeout_names_the_missing_agents(domain_id):
         rclpy.try_shutdown(context=context)
 
 
-def test_a_silent_agent_times_out_and_is_declared_lost(domain_id):
-    run = run_in_process(
-        _params("paper-b-individual", 3, 0, ["world.max_steps=2000"]),
-        domain_id=domain_id,
-        world_params=[Parameter("action_timeout", value=0.2), Parameter("max_missed", value=3)],
-    )
-    try:
-        world = run.world
-        assert spin_until(run.executor, lambda: world._t >= 20, 30)
+def test_a_silent_agent_times_out_and_is_declared_lost(swarm_system):
+    with swarm_system("paper-b-individual", episodes=3, overrides=["world.max_steps=2000"],
+                      world_params={"action_timeout": 0.2, "max_missed": 3}) as system:
+        world = system.world
+        system.wait_until(lambda: world.lockstep.t >= 20, 30, "20 steps")
         # agent_1 stops answering: it leaves the executor, as a hung or dead process would.
+        run = system.run
         run.executor.remove_node(run.agents[1])
-        assert spin_until(run.executor, world.done.done, 20)
-        assert world.error is not None and world.error.startswith("agent_1 lost")
-        assert world._timeouts >= 3
-    finally:
         run.agents = [run.agents[0]]
-        run.close()
+        system.wait_until(world.done.done, 20, "the world's end")
+        assert world.error is not None and world.error.startswith("agent_1 lost")
+        assert world.lockstep.timeouts >= 3
 
 
 @pytest.mark.parametrize(
@@ -137,18 +136,12 @@ def test_bad_world_mode_refuses_to_start(domain_id):
         rclpy.try_shutdown(context=context)
 
 
-def test_checkpoint_and_resume_from(domain_id, tmp_path):
+def test_checkpoint_and_resume_from(domain_id, swarm_system, tmp_path):
     ckpt = tmp_path / "agent_0.npz"
-    run = run_in_process(
-        _params("paper-a", 2, 0, ["world.max_steps=300"]),
-        domain_id=domain_id,
-        agent_params={0: [Parameter("checkpoint", value=str(ckpt))]},
-    )
-    try:
-        assert run.spin(timeout_s=30)
-        trained_v = run.agents[0].learner.v.tolist()
-    finally:
-        run.close()
+    with swarm_system("paper-a", episodes=2, overrides=["world.max_steps=300"],
+                      agent_params={0: {"checkpoint": str(ckpt)}}) as system:
+        system.wait_finished(timeout_s=30)
+        trained_v = system.agents[0].learner.v.tolist()
     context = Context()
     rclpy.init(context=context, domain_id=domain_id)
     try:
@@ -163,16 +156,31 @@ def test_checkpoint_and_resume_from(domain_id, tmp_path):
         rclpy.try_shutdown(context=context)
 
 
-def test_realtime_mode_runs_episodes(domain_id):
-    run = run_in_process(
-        _params("paper-a", 2, 0, ["world.max_steps=30"]),
-        domain_id=domain_id,
-        world_params=[Parameter("mode", value="realtime"), Parameter("rate_hz", value=200.0)],
-    )
-    try:
-        assert run.spin(timeout_s=30)
-        # From (1,1) the goal (36,36) is 70 steps away: both episodes run into the cap.
-        assert [r["steps"] for r in run.world.records] == [30, 30]
-        assert all(r["capped"] for r in run.world.records)
-    finally:
-        run.close()
+def test_realtime_mode_runs_episodes(swarm_system):
+    with swarm_system("paper-a", episodes=2, overrides=["world.max_steps=30"],
+                      world_params={"mode": "realtime", "rate_hz": 200.0}) as system:
+        result = system.wait_finished(timeout_s=30)
+    # From (1,1) the goal (36,36) is 70 steps away: both episodes run into the cap.
+    assert [e.steps for e in result.episodes] == [30, 30]
+    assert all(e.capped for e in result.episodes)
+
+
+def test_the_world_announces_every_event_of_the_run_in_order(swarm_system):
+    """What the launcher, the recorder and the agents follow on /swarm/episode."""
+    heard = []
+    with swarm_system("paper-b-individual", episodes=2, overrides=["world.max_steps=60"]) as system:
+        system.world.create_subscription(
+            DiagnosticArray, EPISODE, lambda m: heard.append(event_from_msg(m)[1]), EVENT_QOS)
+        result = system.wait_finished(timeout_s=30)
+        system.wait_until(lambda: bool(heard) and isinstance(heard[-1], RunFinished), 5,
+                          "the finished event")
+        with pytest.raises(SystemTimeout, match=r"never: not within 0\.1 s \(world done"):
+            system.wait_until(lambda: False, 0.1, "never")
+    ends = [e.record for e in heard if isinstance(e, EpisodeEnded)]
+    assert ends == list(result.episodes)
+    assert [type(e) for e in heard if not isinstance(e, AgentArrived)] == [
+        EpisodeStarted, EpisodeEnded, EpisodeStarted, EpisodeEnded, RunFinished]
+    arrivals = [e for e in heard if isinstance(e, AgentArrived)]
+    assert {(a.episode, a.agent, a.step) for a in arrivals} == {
+        (r.episode, i, step) for r in ends for i, step in enumerate(r.arrivals) if step}
+    assert heard[-1] == RunFinished(episodes=2, steps=sum(r.steps for r in ends) + 1)

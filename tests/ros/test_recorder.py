@@ -3,31 +3,22 @@
 import json
 import time
 
-from rclpy.parameter import Parameter
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
 from swarm_nf_ros.bag.commands import episodes
 from swarm_nf_ros.bag.reader import BagReader, decoded
-from swarm_nf_ros.ros.runtime import run_in_process
+from swarm_nf_ros.ros.events import EpisodeRecord
+from swarm_nf_ros.ros.testing import running_system
 
 
 def _recorded_run(tmp_path, domain_id, name, seed=4, agent_params=None):
-    run = run_in_process(
-        [Parameter("scenario", value="paper-b-individual"), Parameter("episodes", value=3),
-         Parameter("seed", value=seed), Parameter("overrides", value=["world.max_steps=150"])],
-        domain_id=domain_id,
-        agent_params=agent_params,
-        world_params=[Parameter("recorder", value=True)],
-        recorder_params=[Parameter("bag_root", value=str(tmp_path)),
-                         Parameter("bag_name", value=name)],
-    )
-    try:
-        assert run.spin(timeout_s=60)
-        records = list(run.world.records)
-    finally:
-        run.close()
-    return tmp_path / name, records
+    with running_system("paper-b-individual", episodes=3, seed=seed,
+                        overrides=["world.max_steps=150"], domain_id=domain_id,
+                        agent_params=agent_params, bag_root=tmp_path, bag_name=name) as system:
+        result = system.wait_finished(timeout_s=60)
+    assert result.error is None and result.bag == tmp_path / name
+    return result.bag, list(result.episodes)
 
 
 def test_recorded_bag_decodes_and_matches_the_episode_events(tmp_path, domain_id):
@@ -42,7 +33,7 @@ def test_recorded_bag_decodes_and_matches_the_episode_events(tmp_path, domain_id
             counts[conn.topic] = counts.get(conn.topic, 0) + 1
     assert topics == {"/clock", "/swarm/poses", "/swarm/episode", *(
         f"/agent_{i}/{t}" for i in range(2) for t in ("reward", "action", "diagnostics"))}
-    steps = sum(r["steps"] for r in records)
+    steps = sum(r.steps for r in records)
     # One pose per step plus one per episode start.
     assert counts["/swarm/poses"] == steps + len(records)
     assert len(list(decoded(BagReader(bag)))) == sum(counts.values())
@@ -55,21 +46,22 @@ def test_recorded_bag_decodes_and_matches_the_episode_events(tmp_path, domain_id
         assert before <= ts[0] and ts[-1] <= after, topic
     rows, damage = episodes(bag)
     assert not damage
-    assert [(r.episode, r.steps, r.arrivals) for r in rows] == [
-        (r["episode"], r["steps"], r["arrivals"]) for r in records
-    ]
+    # The bag's summaries extend the world's records of the same episodes.
+    assert [EpisodeRecord(r.episode, r.steps, r.capped, r.arrivals, r.timeouts)
+            for r in rows] == records
+    assert all(r.in_band_fraction is not None for r in rows)  # the band is in the metadata
 
 
 def test_agents_without_diagnostics_are_recorded(tmp_path, domain_id):
     """The recorder does not wait for diagnostics that no agent publishes (it did: the world's
     start timeout named the recorder)."""
-    quiet = {i: [Parameter("diagnostics", value=False)] for i in range(2)}
+    quiet = {i: {"diagnostics": False} for i in range(2)}
     bag, records = _recorded_run(tmp_path, domain_id, "quiet", agent_params=quiet)
     counts: dict[str, int] = {}
     for m in BagReader(bag).messages():
         counts[m.topic] = counts.get(m.topic, 0) + 1
     assert "/agent_0/diagnostics" not in counts and "/agent_1/diagnostics" not in counts
-    assert counts["/swarm/poses"] == sum(r["steps"] for r in records) + len(records)
+    assert counts["/swarm/poses"] == sum(r.steps for r in records) + len(records)
 
 
 def test_same_seed_same_payloads(tmp_path, domain_id):
@@ -99,8 +91,12 @@ def test_bag_plot_and_export_from_a_recorded_run(tmp_path, domain_id, capsys):
     lines = capsys.readouterr().out.strip().splitlines()
     assert lines[0].startswith("log_time_ns,header.stamp.sec,header.stamp.nanosec")
     # One reward per step agent 0 travelled, plus one start per episode.
-    travelled = sum(r["arrivals"][0] or r["steps"] for r in records)
+    travelled = sum(r.arrivals[0] or r.steps for r in records)
     assert len(lines) - 1 == travelled + len(records)
     assert main(["bag", "episodes", str(bag), "--json"]) == 0
     rows = json.loads(capsys.readouterr().out)
-    assert [r["steps"] for r in rows] == [r["steps"] for r in records]
+    assert [r["steps"] for r in rows] == [r.steps for r in records]
+    assert main(["bag", "export", str(bag), "--topic", "/agent_0/reward", "--json"]) == 0
+    objects = [json.loads(line) for line in capsys.readouterr().out.splitlines()]
+    assert len(objects) == travelled + len(records)
+    assert objects[0]["vector.y"] == 0.0 and objects[0]["header.stamp.sec"] == 0

@@ -29,3 +29,15 @@ def test_only_segments_of_dead_owners_are_removed(tmp_path):
         "fastrtps_alive", "fastrtps_alive_el", "fastrtps_young", "fastrtps_young_el",
         "other_el", "sem.fastrtps_alive_mutex", "sem.fastrtps_young_mutex",
     ]
+
+
+def test_the_runtime_knows_no_concrete_node():
+    """The nodes' scripts use the runtime; the system of all nodes is swarm_nf_ros.ros.system."""
+    import subprocess
+    import sys
+
+    code = ("import sys, swarm_nf_ros.ros.runtime\n"
+            "print(sorted(m for m in sys.modules if m.startswith('swarm_nf_ros.')))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == str(["swarm_nf_ros.errors", "swarm_nf_ros.ros",
+                                      "swarm_nf_ros.ros.runtime"])

@@ -1,0 +1,179 @@
+"""The episode events of ``/swarm/episode`` as typed records, and their one codec. No rclpy.
+
+On the wire an event is a ``diagnostic_msgs/DiagnosticArray`` whose first status has the event's
+kind as its message and the details as string key-values (the README's topic table). The world
+sends them, the agents, the recorder and the launcher's monitor follow them, and the bag tools
+read them back from a recording; all of them go through :func:`encode_event` and
+:func:`decode_event` (:mod:`swarm_nf_ros.ros.convert` wraps them for rclpy messages), so a key or
+a spelling lives in one place.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from enum import StrEnum
+from typing import ClassVar
+
+from swarm_nf_ros.errors import SwarmNfError
+
+__all__ = [
+    "AgentArrived",
+    "EpisodeEnded",
+    "EpisodeRecord",
+    "EpisodeStarted",
+    "Event",
+    "EventError",
+    "EventKind",
+    "RunAborted",
+    "RunFinished",
+    "decode_event",
+    "encode_event",
+]
+
+
+class EventError(SwarmNfError, ValueError):
+    """An episode event that is not one this project sends (unknown kind, missing or bad key)."""
+
+
+class EventKind(StrEnum):
+    """The status message of an episode event."""
+
+    START = "start"
+    ARRIVAL = "arrival"
+    END = "end"
+    FINISHED = "finished"
+    ABORTED = "aborted"
+
+
+@dataclass(frozen=True)
+class EpisodeRecord:
+    """What the world reports of one episode."""
+
+    episode: int
+    """1-based episode number."""
+    steps: int
+    """Steps the episode took (the step cap if ``capped``)."""
+    capped: bool
+    """Some agent had not arrived when the episode was cut at ``world.max_steps``."""
+    arrivals: tuple[int | None, ...]
+    """Per agent, the step on which it arrived; None if it never did."""
+    timeouts: int
+    """Actions that did not come within ``action_timeout`` and counted as stay."""
+
+
+@dataclass(frozen=True)
+class EpisodeStarted:
+    kind: ClassVar[EventKind] = EventKind.START
+    episode: int
+    step: int = 0
+
+
+@dataclass(frozen=True)
+class AgentArrived:
+    kind: ClassVar[EventKind] = EventKind.ARRIVAL
+    episode: int
+    agent: int
+    step: int
+
+
+@dataclass(frozen=True)
+class EpisodeEnded:
+    kind: ClassVar[EventKind] = EventKind.END
+    record: EpisodeRecord
+
+
+@dataclass(frozen=True)
+class RunFinished:
+    kind: ClassVar[EventKind] = EventKind.FINISHED
+    episodes: int
+    steps: int
+    """The world's global step counter at the end (sim time / step period)."""
+
+
+@dataclass(frozen=True)
+class RunAborted:
+    kind: ClassVar[EventKind] = EventKind.ABORTED
+    error: str
+    episode: int
+
+
+Event = EpisodeStarted | AgentArrived | EpisodeEnded | RunFinished | RunAborted
+"""Every event the world announces; ``RunFinished`` and ``RunAborted`` end the run."""
+
+
+def _arrivals_text(arrivals: tuple[int | None, ...]) -> str:
+    return ",".join("" if a is None else str(a) for a in arrivals)
+
+
+def encode_event(event: Event) -> tuple[EventKind, dict[str, str]]:
+    """The event's kind and its key-values as the wire carries them."""
+    values: dict[str, object]
+    match event:
+        case EpisodeStarted(episode=episode, step=step):
+            values = {"episode": episode, "step": step}
+        case AgentArrived(episode=episode, agent=agent, step=step):
+            values = {"episode": episode, "agent": agent, "step": step}
+        case EpisodeEnded(record=r):
+            values = {"episode": r.episode, "steps": r.steps, "capped": r.capped,
+                      "arrivals": _arrivals_text(r.arrivals), "timeouts": r.timeouts}
+        case RunFinished(episodes=episodes, steps=steps):
+            values = {"episodes": episodes, "steps": steps}
+        case RunAborted(error=error, episode=episode):
+            values = {"error": error, "episode": episode}
+    return event.kind, {k: str(v) for k, v in values.items()}
+
+
+class _Values:
+    """Typed reads of an event's key-values; each failure names the event and the key."""
+
+    def __init__(self, kind: str, values: Mapping[str, str]) -> None:
+        self._kind = kind
+        self._values = values
+
+    def text(self, key: str) -> str:
+        try:
+            return self._values[key]
+        except KeyError:
+            raise EventError(f"{self._kind} event: no key {key!r}") from None
+
+    def integer(self, key: str) -> int:
+        value = self.text(key)
+        try:
+            return int(value)
+        except ValueError:
+            raise EventError(f"{self._kind} event: {key} is not an integer: {value!r}") from None
+
+    def flag(self, key: str) -> bool:
+        value = self.text(key)
+        if value not in ("True", "False"):
+            raise EventError(f"{self._kind} event: {key} is not True or False: {value!r}")
+        return value == "True"
+
+    def arrivals(self, key: str) -> tuple[int | None, ...]:
+        value = self.text(key)
+        try:
+            return tuple(int(a) if a else None for a in value.split(","))
+        except ValueError:
+            raise EventError(
+                f"{self._kind} event: {key} is not a list of steps: {value!r}") from None
+
+
+def decode_event(kind: str, values: Mapping[str, str]) -> Event:
+    """The event a status message ``kind`` with ``values`` describes; raises
+    :class:`EventError` for anything else."""
+    v = _Values(kind, values)
+    if kind == EventKind.START:
+        return EpisodeStarted(v.integer("episode"), v.integer("step"))
+    if kind == EventKind.ARRIVAL:
+        return AgentArrived(v.integer("episode"), v.integer("agent"), v.integer("step"))
+    if kind == EventKind.END:
+        return EpisodeEnded(EpisodeRecord(
+            episode=v.integer("episode"), steps=v.integer("steps"), capped=v.flag("capped"),
+            arrivals=v.arrivals("arrivals"), timeouts=v.integer("timeouts"),
+        ))
+    if kind == EventKind.FINISHED:
+        return RunFinished(v.integer("episodes"), v.integer("steps"))
+    if kind == EventKind.ABORTED:
+        return RunAborted(v.text("error"), v.integer("episode"))
+    raise EventError(f"not an episode event: {kind!r}")

@@ -1,0 +1,431 @@
+"""The world's stepping protocol as a state machine: plain calls with the time in, what to publish
+out. No rclpy: :class:`~swarm_nf_ros.ros.world_node.WorldNode` feeds it what it hears and
+publishes what it returns, and the tests drive it without a ROS graph (tests/ros/test_lockstep.py).
+
+Lockstep (``mode: lockstep``): the world starts only when every agent (and, with ``recorder``,
+the recorder) is matched on every topic, else, after ``start_timeout``, it aborts naming who is
+missing. Then, for each step t, it sends each travelling agent's reward (with a
+:class:`~swarm_nf_ros.ros.names.Status`) and all poses, stamped with sim time t * step period,
+and waits for every travelling agent's action stamped t. An action missing after
+``action_timeout`` counts as "stay"; after ``max_missed`` in a row the agent is declared lost and
+the run is aborted with a report. Episodes run back to back; an episode's start takes a step of
+sim time of its own, so stamps never repeat. In ``mode: realtime`` the world steps whenever
+:meth:`Lockstep.realtime_step` is called (the node's ``rate_hz`` timer) with each agent's latest
+action.
+
+With a recorder (``recorder`` and ``recorder_window`` > 0, lockstep only) the world also holds a
+step while it would run more than ``recorder_window`` steps ahead of the last step the recorder
+reports written (:meth:`Lockstep.on_progress`): a recorder short of CPU then slows the run
+instead of falling further behind than the writers' history and losing messages. A recorder that
+reports nothing for ``recorder_timeout`` seconds while the world holds is no longer waited for
+(one warning).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from enum import Enum
+from typing import Literal, Protocol, get_args
+
+from swarm_nf_ros.errors import ConfigError
+from swarm_nf_ros.ros.events import (
+    AgentArrived,
+    EpisodeEnded,
+    EpisodeRecord,
+    EpisodeStarted,
+    Event,
+    RunAborted,
+    RunFinished,
+)
+from swarm_nf_ros.ros.names import STEP_HISTORY, Status
+from swarm_nf_ros.world import Action, Position
+
+__all__ = [
+    "Done",
+    "Lockstep",
+    "LockstepConfig",
+    "LockstepWorld",
+    "Log",
+    "Mode",
+    "Output",
+    "Phase",
+    "SendEvent",
+    "SendReward",
+    "SendState",
+]
+
+Mode = Literal["lockstep", "realtime"]
+
+
+@dataclass(frozen=True)
+class LockstepConfig:
+    """How the world steps; validated on construction (:class:`ConfigError` names the field)."""
+
+    mode: Mode = "lockstep"
+    """``lockstep``: step once every action for the step is in; ``realtime``: at ``rate_hz``."""
+    step_period_ns: int = 100_000_000
+    """Sim time one step advances /clock."""
+    rate_hz: float = 10.0
+    """Steps per wall second in realtime mode."""
+    action_timeout: float = 5.0
+    """Wall seconds to wait for an action before it counts as stay."""
+    start_timeout: float = 30.0
+    """Wall seconds to wait for every agent (and the recorder) to be matched."""
+    max_missed: int = 3
+    """Consecutive missed actions after which an agent is declared lost."""
+    recorder: bool = False
+    """A recorder records the run: wait for it at the start (and, with a window, while stepping)."""
+    recorder_window: int = 90
+    """Steps the world may run ahead of the recorder's progress; 0 never waits for it."""
+    recorder_timeout: float = 5.0
+    """Wall seconds the world holds for a silent recorder before it stops waiting for it."""
+
+    def __post_init__(self) -> None:
+        if self.mode not in get_args(Mode):
+            raise ConfigError(f"mode: must be lockstep or realtime, got {self.mode!r}")
+        for name in ("rate_hz", "action_timeout", "start_timeout", "recorder_timeout"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ConfigError(f"{name}: must be a number > 0, got {value!r}")
+        if self.step_period_ns <= 0:
+            raise ConfigError(f"step_period: must be > 0, got {self.step_period_ns} ns")
+        if self.max_missed < 1:
+            raise ConfigError(f"max_missed: must be >= 1, got {self.max_missed}")
+        if not 0 <= self.recorder_window < STEP_HISTORY:
+            raise ConfigError(
+                f"recorder_window: must be 0..{STEP_HISTORY - 1} (below the writers' history "
+                f"of {STEP_HISTORY} steps), got {self.recorder_window}"
+            )
+
+    @property
+    def gated(self) -> bool:
+        """Steps wait for the recorder's progress (see the module docstring)."""
+        return self.recorder and self.recorder_window > 0 and self.mode == "lockstep"
+
+
+class LockstepWorld(Protocol):
+    """What the protocol needs of a world: the ParallelEnv calls of
+    :class:`swarm_nf_ros.world.SwarmWorld`."""
+
+    @property
+    def possible_agents(self) -> Sequence[str]: ...
+
+    @property
+    def agents(self) -> Sequence[str]:
+        """The agents still travelling in this episode."""
+
+    @property
+    def positions(self) -> Mapping[str, Position]: ...
+
+    @property
+    def step_count(self) -> int: ...
+
+    def reset(self) -> object: ...
+
+    def step(self, actions: dict[str, Action]) -> tuple[
+        object, Mapping[str, float], Mapping[str, bool], Mapping[str, bool], object
+    ]: ...
+
+
+# --- what the state machine asks its node to do, in order -------------------------------------
+# Plain slotted records, not frozen ones: a few are made every step, and a frozen dataclass
+# costs three times as much to build. Nothing changes them once made.
+
+
+@dataclass(slots=True)
+class SendReward:
+    """Publish agent ``index``'s reward message."""
+
+    index: int
+    ns: int
+    reward: float
+    status: Status
+    episode: int
+
+
+@dataclass(slots=True)
+class SendState:
+    """Publish every agent's pose, then /clock, stamped ``ns``."""
+
+    ns: int
+    positions: tuple[Position, ...]
+
+
+@dataclass(slots=True)
+class SendEvent:
+    """Publish an episode event stamped ``ns``."""
+
+    ns: int
+    event: Event
+
+
+@dataclass(slots=True)
+class Log:
+    """Log a line; ``throttle_s`` > 0: at most once per that many seconds."""
+
+    level: Literal["info", "warning", "error"]
+    text: str
+    throttle_s: float = 0.0
+
+
+@dataclass(slots=True)
+class Done:
+    """The run is over: ``error`` is None when it finished, else why it was aborted."""
+
+    error: str | None
+
+
+Output = SendReward | SendState | SendEvent | Log | Done
+
+
+class Phase(Enum):
+    WAITING = "waiting"
+    """For every agent (and the recorder) to be matched."""
+    RUNNING = "running"
+    DONE = "done"
+
+
+class Lockstep:
+    """One run of ``episodes`` episodes of ``world``. Every method takes ``now``, a monotonic
+    time in seconds, and returns the outputs to apply in order."""
+
+    def __init__(
+        self, world: LockstepWorld, config: LockstepConfig, episodes: int, now: float
+    ) -> None:
+        self.world = world
+        self.config = config
+        self.episodes = episodes
+        self.names = list(world.possible_agents)
+        self._index = {name: i for i, name in enumerate(self.names)}
+        self.phase = Phase.WAITING
+        self.records: list[EpisodeRecord] = []
+        self.error: str | None = None
+        self.t = 0
+        """Global step counter: sim time is t * step period and never goes back."""
+        self.episode = 0
+        self.timeouts = 0
+        """Actions counted as stay in the current episode."""
+        self.holds = 0
+        """Steps held for the recorder."""
+        self.gated = config.gated
+        """Whether steps still wait for the recorder (no longer once it timed out)."""
+        self._period = config.step_period_ns
+        self._realtime = config.mode == "realtime"
+        self._created = now
+        self._actions: dict[str, Action] = {}
+        self._waiting: set[str] = set()
+        self._sent_at = now
+        self._missed = [0] * len(self.names)
+        self._arrivals: list[int | None] = []
+        self._latest: dict[str, Action] = {}
+        self._recorded_t = -1
+        """The last step the recorder reports written."""
+        self._recorded_at = now
+        self._held_since: float | None = None
+
+    @property
+    def ns(self) -> int:
+        """Sim time of the current step, in nanoseconds."""
+        return self.t * self._period
+
+    @property
+    def awaited(self) -> frozenset[str]:
+        """The agents whose action for the current step has not come yet."""
+        return frozenset(self._waiting)
+
+    @property
+    def held(self) -> bool:
+        """A step is being held for the recorder."""
+        return self._held_since is not None
+
+    # --- inputs ---------------------------------------------------------------------------------
+
+    def check_start(self, now: float, missing: Sequence[str]) -> list[Output]:
+        """While waiting: start once nothing is ``missing`` (names not yet matched on every
+        topic), abort after ``start_timeout``."""
+        out: list[Output] = []
+        if self.phase is not Phase.WAITING:
+            return out
+        if not missing:
+            self.phase = Phase.RUNNING
+            self._start_episode(now, out)
+        elif now - self._created > self.config.start_timeout:
+            self._abort(
+                f"start timeout after {self.config.start_timeout:g} s: "
+                f"not matched on every topic: {', '.join(missing)}", out,
+            )
+        return out
+
+    def tick(self, now: float) -> list[Output]:
+        """Called often (the node's 10 ms timer): the action and recorder timeouts."""
+        out: list[Output] = []
+        if self.phase is not Phase.RUNNING or self._realtime:
+            return out
+        if self._waiting and now - self._sent_at > self.config.action_timeout:
+            self._time_out(now, out)
+        elif self._held_since is not None:
+            quiet = now - max(self._held_since, self._recorded_at)
+            if quiet > self.config.recorder_timeout:
+                out.append(Log("warning", f"the recorder reported nothing for {quiet:.1f} s: "
+                               "stepping on without waiting for it (it may lose messages)"))
+                self.gated = False
+                self._release(now, out)
+        return out
+
+    def on_action(self, now: float, index: int, ns: int, action: Action) -> list[Output]:
+        """Agent ``index``'s action for the state stamped ``ns``."""
+        out: list[Output] = []
+        if self.phase is not Phase.RUNNING:
+            return out
+        name = self.names[index]
+        if self._realtime:
+            self._latest[name] = action
+            return out
+        if ns != self.ns or name not in self._waiting:
+            return out  # late (already counted as stay) or duplicate
+        self._actions[name] = action
+        self._missed[index] = 0
+        self._waiting.discard(name)
+        if not self._waiting:
+            self._advance(now, out)
+        return out
+
+    def on_progress(self, now: float, recorded_ns: int) -> list[Output]:
+        """The recorder has written everything up to the /clock stamped ``recorded_ns``."""
+        out: list[Output] = []
+        self._recorded_t = recorded_ns // self._period
+        self._recorded_at = now
+        if self._held_since is not None and self.phase is Phase.RUNNING and (
+            not self._ahead_of_recorder()
+        ):
+            self._release(now, out)
+        return out
+
+    def realtime_step(self, now: float) -> list[Output]:
+        """Realtime mode: one step with each travelling agent's latest action."""
+        out: list[Output] = []
+        if self.phase is Phase.RUNNING:
+            self._actions = {a: self._latest.get(a) for a in self.world.agents}
+            self._step(now, out)
+        return out
+
+    # --- stepping -------------------------------------------------------------------------------
+
+    def _start_episode(self, now: float, out: list[Output]) -> None:
+        if self.episode:
+            self.t += 1
+        self.episode += 1
+        self.world.reset()
+        self.timeouts = 0
+        self._arrivals = [None] * len(self.names)
+        ns = self.ns
+        out.append(SendEvent(ns, EpisodeStarted(self.episode, 0)))
+        for i in range(len(self.names)):
+            out.append(SendReward(i, ns, 0.0, Status.START, self.episode))
+        self._send_state(ns, out)
+        self._await_actions(now)
+
+    def _await_actions(self, now: float) -> None:
+        self._actions = {}
+        self._waiting = set(self.world.agents)
+        self._sent_at = now
+
+    def _time_out(self, now: float, out: list[Output]) -> None:
+        for name in sorted(self._waiting):
+            i = self._index[name]
+            self._actions[name] = None
+            self._missed[i] += 1
+            self.timeouts += 1
+            out.append(Log(
+                "warning",
+                f"{name}: no action within {self.config.action_timeout:g} s, counted as stay",
+                throttle_s=10.0,
+            ))
+            if self._missed[i] >= self.config.max_missed:
+                self._abort(
+                    f"{name} lost: no action for {self._missed[i]} steps in a row "
+                    f"(episode {self.episode}, step {self.world.step_count})", out,
+                )
+                return
+        self._waiting.clear()
+        self._advance(now, out)
+
+    def _ahead_of_recorder(self) -> bool:
+        """The next step would be more than ``recorder_window`` steps past the recorder's."""
+        return self.gated and self.t + 1 - self._recorded_t > self.config.recorder_window
+
+    def _advance(self, now: float, out: list[Output]) -> None:
+        """Step, unless that would run too far ahead of the recorder: then hold until it
+        reports progress (:meth:`on_progress`) or times out (:meth:`tick`)."""
+        if self._ahead_of_recorder():
+            self._held_since = now
+            self.holds += 1
+            return
+        self._step(now, out)
+
+    def _release(self, now: float, out: list[Output]) -> None:
+        """Take the step that was held for the recorder."""
+        self._held_since = None
+        self._step(now, out)
+
+    def _step(self, now: float, out: list[Output]) -> None:
+        world = self.world
+        _obs, rewards, terms, truncs, _ = world.step(self._actions)
+        self.t += 1
+        ns = self.ns
+        arrived = []
+        for name, r in rewards.items():
+            i = self._index[name]
+            status = (
+                Status.ARRIVED if terms[name]
+                else Status.TRUNCATED if truncs[name]
+                else Status.TRAVELLING
+            )
+            out.append(SendReward(i, ns, r, status, self.episode))
+            if terms[name]:
+                arrived.append(i)
+        self._send_state(ns, out)
+        for i in arrived:
+            self._arrivals[i] = world.step_count
+            out.append(SendEvent(ns, AgentArrived(self.episode, i, world.step_count)))
+        if world.agents:
+            self._await_actions(now)
+        else:
+            self._end_episode(now, out)
+
+    def _send_state(self, ns: int, out: list[Output]) -> None:
+        positions = self.world.positions
+        out.append(SendState(ns, tuple([positions[a] for a in self.names])))
+
+    def _end_episode(self, now: float, out: list[Output]) -> None:
+        record = EpisodeRecord(
+            episode=self.episode,
+            steps=self.world.step_count,
+            capped=any(a is None for a in self._arrivals),
+            arrivals=tuple(self._arrivals),
+            timeouts=self.timeouts,
+        )
+        self.records.append(record)
+        out.append(SendEvent(self.ns, EpisodeEnded(record)))
+        if self.episode >= self.episodes:
+            self._finish(out)
+        else:
+            self._start_episode(now, out)
+
+    # --- the end --------------------------------------------------------------------------------
+
+    def _finish(self, out: list[Output]) -> None:
+        self.phase = Phase.DONE
+        out.append(SendEvent(self.ns, RunFinished(self.episode, self.t)))
+        held = f" (held {self.holds} times for the recorder)" if self.holds else ""
+        out.append(Log("info", f"finished {self.episode} episodes, {self.t} steps{held}"))
+        out.append(Done(None))
+
+    def _abort(self, error: str, out: list[Output]) -> None:
+        self.phase = Phase.DONE
+        self.error = error
+        out.append(Log("error", error))
+        out.append(SendEvent(self.ns, RunAborted(error, self.episode)))
+        out.append(Done(error))

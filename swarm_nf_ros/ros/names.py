@@ -1,0 +1,80 @@
+"""Topic and node names and the meaning of the numbers in the messages, without rclpy.
+
+The nodes take these through :mod:`swarm_nf_ros.ros.topics` (which adds the QoS profiles); the
+bag tools, which never import rclpy, read recorded runs with the same names from here.
+"""
+
+from __future__ import annotations
+
+import re
+from enum import IntEnum
+
+__all__ = [
+    "CLOCK",
+    "EPISODE",
+    "POSES",
+    "RECORDER_PROGRESS",
+    "STEP_HISTORY",
+    "Status",
+    "action_topic",
+    "agent_name",
+    "agent_namespace",
+    "agent_topic",
+    "diagnostics_topic",
+    "reward_topic",
+]
+
+CLOCK = "/clock"
+POSES = "/swarm/poses"
+EPISODE = "/swarm/episode"
+RECORDER_PROGRESS = "/recorder/progress"
+
+STEP_HISTORY = 100
+"""Samples a per-step writer keeps (the depth of the "step" QoS): how far a reader may fall
+behind before it loses messages, so the bound of the world's ``recorder_window``."""
+
+_REWARD = "reward"
+_ACTION = "action"
+_DIAGNOSTICS = "diagnostics"
+_AGENT_TOPIC = re.compile(r"^/agent_(\d+)/(\w+)$")
+
+
+class Status(IntEnum):
+    """``reward.vector.y``: what the step means for the agent that receives it."""
+
+    START = 0
+    """A new episode: the pose is the start; no reward yet, act."""
+    TRAVELLING = 1
+    """The reward of the last action; act again."""
+    ARRIVED = 2
+    """Reached the goal (terminal); the episode is over for this agent."""
+    TRUNCATED = 3
+    """The episode was cut at the step cap (not terminal); do not act."""
+
+
+def agent_name(index: int) -> str:
+    return f"agent_{index}"
+
+
+def agent_namespace(index: int) -> str:
+    return f"/agent_{index}"
+
+
+def reward_topic(index: int) -> str:
+    return f"{agent_namespace(index)}/{_REWARD}"
+
+
+def action_topic(index: int) -> str:
+    return f"{agent_namespace(index)}/{_ACTION}"
+
+
+def diagnostics_topic(index: int) -> str:
+    return f"{agent_namespace(index)}/{_DIAGNOSTICS}"
+
+
+def agent_topic(topic: str) -> tuple[int, str] | None:
+    """``/agent_<i>/<leaf>`` as (i, leaf) for the three per-agent topics; None for any other."""
+    match = _AGENT_TOPIC.match(topic)
+    if match is None or match.group(2) not in (_REWARD, _ACTION, _DIAGNOSTICS):
+        return None
+    return int(match.group(1)), match.group(2)
