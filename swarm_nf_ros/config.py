@@ -108,6 +108,10 @@ class LearnerConfig:
     (swarm_nf_ros.core.observation)."""
     neighbour_clip: float = 3.0
     """Half-width of the neighbour offset's range; farther neighbours are seen at the edge."""
+    epsilon: float = 0.0
+    """Exploration floor: the direction is drawn from (1 - epsilon) P_j + epsilon / m, P_j of
+    Eq. 6, so no direction's probability falls below epsilon / m however the preferences go.
+    0 (the paper): Eq. 6 alone. See docs/departures.md."""
 
     def __post_init__(self) -> None:
         for name in ("sigma", "threshold", "v_init", "w_init", "beta_v", "beta_w", "gamma"):
@@ -146,6 +150,10 @@ class LearnerConfig:
         _require(
             math.isfinite(self.neighbour_clip) and self.neighbour_clip > 0, "neighbour_clip",
             "must be a finite number > 0", self.neighbour_clip,
+        )
+        _require(
+            math.isfinite(self.epsilon) and 0.0 <= self.epsilon < 1.0, "epsilon",
+            "must be a number in [0, 1)", self.epsilon,
         )
         _require(
             self.actions in get_args(ActionMode), "actions",

@@ -455,7 +455,7 @@ cdef class ActorCritic:
     cdef readonly double last_action_probability
     cdef readonly int last_action_index
     """The direction j drawn by Eq. 6 (or argmax) in the latest act(); -1 before any."""
-    cdef double _v_init, _w_init, _beta_v, _beta_w, _gamma, _temperature, _bound
+    cdef double _v_init, _w_init, _beta_v, _beta_w, _gamma, _temperature, _bound, _epsilon
     cdef bint _bounded, _firing, _policy_gradient, _combined
     cdef double[::1] _v
     cdef double[:, ::1] _w
@@ -483,6 +483,7 @@ cdef class ActorCritic:
         self._beta_w = config.beta_w
         self._gamma = config.gamma
         self._temperature = config.temperature
+        self._epsilon = config.epsilon
         self._bounded = config.actor_bound is not None
         self._bound = config.actor_bound if self._bounded else 0.0
         self._firing = config.actor_normalization == "firing"
@@ -592,6 +593,17 @@ cdef class ActorCritic:
             z += e[j]
         return z
 
+    cdef double _policy(self, const double* values, double* e) noexcept:
+        """What act() draws from: Eq. 6 unnormalised (returns its sum), or with an exploration
+        floor the normalised mixture (1 - epsilon) P_j + epsilon / m (returns 1)."""
+        cdef double z = self._boltzmann(values, e)
+        cdef int j
+        if self._epsilon > 0.0:
+            for j in range(N_ACTIONS):
+                e[j] = (1.0 - self._epsilon) * (e[j] / z) + self._epsilon / N_ACTIONS
+            z = 1.0
+        return z
+
     cdef inline double _gain(self, double p) noexcept:
         """Eq. 12's factor for an action of probability p: 1 as printed, 1 - p as the taken
         action's part of the policy gradient (``actor_update: policy_gradient``)."""
@@ -613,7 +625,7 @@ cdef class ActorCritic:
         cdef double values[N_ACTIONS]
         cdef double e[N_ACTIONS]
         self._action_values(self._now, values)
-        cdef double z = self._boltzmann(values, e)
+        cdef double z = self._policy(values, e)
         cdef int action = 0, j
         cdef double u, acc, p
         if greedy:
@@ -777,12 +789,13 @@ cdef class ActorCritic:
         return [values[j] for j in range(N_ACTIONS)]
 
     def probabilities(self, x):
-        """Eq. 6 at ``x``: the Boltzmann distribution act() draws from."""
+        """Eq. 6 at ``x`` (with ``epsilon``, its mixture with the uniform): what act() draws
+        from."""
         cdef double values[N_ACTIONS]
         cdef double e[N_ACTIONS]
         cdef Window a = self._evaluate_point(x)
         self._action_values(a, values)
-        cdef double z = self._boltzmann(values, e)
+        cdef double z = self._policy(values, e)
         return [e[j] / z for j in range(N_ACTIONS)]
 
     @property

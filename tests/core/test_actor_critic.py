@@ -6,7 +6,7 @@ import pytest
 
 from swarm_nf_ros.config import LearnerConfig
 from swarm_nf_ros.core.actor_critic import FuzzyActorCritic
-from swarm_nf_ros.errors import CheckpointError
+from swarm_nf_ros.errors import CheckpointError, ConfigError
 
 
 def _two_rule_learner(normalization="firing"):
@@ -206,3 +206,19 @@ def test_load_rejects_another_version(tmp_path):
     with pytest.raises(CheckpointError, match="version 99"):
         FuzzyActorCritic.load(path)
     assert zipfile.is_zipfile(path)
+
+
+def test_epsilon_floor_mixes_eq6_with_the_uniform():
+    eps = 0.2
+    learner = _one_rule([5.0, 0.0, 0.0, 0.0], temperature=0.1, epsilon=eps)
+    p = learner.probabilities([1.0, 1.0])  # Eq. 6 alone: action 0 with P = 1 - 6e-22
+    assert p == pytest.approx([1 - eps + eps / 4, eps / 4, eps / 4, eps / 4], abs=1e-12)
+    counts = np.bincount([learner.act() for _ in range(8000)], minlength=4)
+    assert counts / 8000 == pytest.approx(p, abs=0.02)
+    assert learner.last_action_probability == pytest.approx(p[learner.last_action_index])
+
+
+def test_epsilon_must_be_a_probability():
+    for bad in (-0.1, 1.0, float("nan")):
+        with pytest.raises(ConfigError, match="epsilon"):
+            LearnerConfig(epsilon=bad)
