@@ -50,6 +50,8 @@ ActorNormalization = Literal["firing", "weights"]
 SwarmRule = Literal["printed", "transition", "shaping", "new_cell"]
 Space = Literal["grid", "continuous"]
 ActionMode = Literal["discrete", "combined"]
+Coefficients = Literal["positive", "net"]
+CrashCritic = Literal["learn", "skip"]
 ActorUpdate = Literal["printed", "policy_gradient"]
 Inputs = Literal["position", "position+neighbour"]
 Segment = tuple[tuple[float, float], tuple[float, float]]
@@ -102,6 +104,17 @@ class LearnerConfig:
     """``discrete``: one of the m = 4 moves (Section 3.1). ``combined``: a move in any direction,
     the linear combination of the two dominant orthogonal directions (Eq. 7-9, Section 3.2);
     needs ``world.space: continuous``."""
+    coefficients: Coefficients = "positive"
+    """Eq. 8's k_i for a combined move: ``positive`` max(A_i, 0); ``net`` max(A_i - A_i', 0)
+    with a_i' the direction opposite a_i, the net preference along a_i's axis, which keeps
+    its meaning when every A_j is negative (a primary drawn against its axis moves alone).
+    See docs/departures.md."""
+    crash_critic: CrashCritic = "learn"
+    """A step that leaves the agent where it was (a crash: the agent stays, Table II's r_o):
+    ``learn`` (the paper) updates the critic and the actor with its TD error; ``skip`` only the
+    actor (Eq. 12), so that the crash penalty is the move's and does not spread through the
+    membership functions into the values of every state near the wall. See
+    docs/departures.md."""
     inputs: Inputs = "position"
     """The learner's input x: ``position`` (the paper) its own (x, y); ``position+neighbour``
     also the offset (dx, dy) to its nearest other agent, clipped to +-``neighbour_clip``
@@ -112,6 +125,12 @@ class LearnerConfig:
     """Exploration floor: the direction is drawn from (1 - epsilon) P_j + epsilon / m, P_j of
     Eq. 6, so no direction's probability falls below epsilon / m however the preferences go.
     0 (the paper): Eq. 6 alone. See docs/departures.md."""
+    repeat_heat: float = 0.0
+    """Exploration that grows with repetition: within a trial, Eq. 6 at x uses the temperature
+    T (1 + repeat_heat * n(x)), n(x) = sum_k phi_k(x) c_k / sum_k phi_k, where c_k is rule k's
+    fitness summed over the trial's earlier decisions. A state first met in a trial keeps T; a
+    state the agent keeps coming back to (a loop, a crash against a wall) heats up until another
+    direction is tried. 0 (the paper): T everywhere. See docs/departures.md."""
 
     def __post_init__(self) -> None:
         for name in ("sigma", "threshold", "v_init", "w_init", "beta_v", "beta_w", "gamma"):
@@ -154,6 +173,18 @@ class LearnerConfig:
         _require(
             math.isfinite(self.epsilon) and 0.0 <= self.epsilon < 1.0, "epsilon",
             "must be a number in [0, 1)", self.epsilon,
+        )
+        _require(
+            math.isfinite(self.repeat_heat) and self.repeat_heat >= 0.0, "repeat_heat",
+            "must be a finite number >= 0", self.repeat_heat,
+        )
+        _require(
+            self.crash_critic in get_args(CrashCritic), "crash_critic",
+            f"must be one of {list(get_args(CrashCritic))}", self.crash_critic,
+        )
+        _require(
+            self.coefficients in get_args(Coefficients), "coefficients",
+            f"must be one of {list(get_args(Coefficients))}", self.coefficients,
         )
         _require(
             self.actions in get_args(ActionMode), "actions",

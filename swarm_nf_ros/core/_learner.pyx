@@ -66,6 +66,8 @@ class Activation(NamedTuple):
 
 cdef int[4][2] _ORTHOGONAL = [[2, 3], [2, 3], [0, 1], [0, 1]]
 """For each basis direction a_j (up, down, left, right), the two orthogonal to it."""
+cdef int[4] _OPPOSITE = [1, 0, 3, 2]
+"""For each basis direction, the one opposite it."""
 cdef double[4][2] _BASIS = [[0.0, 1.0], [0.0, -1.0], [-1.0, 0.0], [1.0, 0.0]]
 """The four basis directions a_j of the combined moves: up, down, left, right."""
 
@@ -456,7 +458,10 @@ cdef class ActorCritic:
     cdef readonly int last_action_index
     """The direction j drawn by Eq. 6 (or argmax) in the latest act(); -1 before any."""
     cdef double _v_init, _w_init, _beta_v, _beta_w, _gamma, _temperature, _bound, _epsilon
-    cdef bint _bounded, _firing, _policy_gradient, _combined
+    cdef double _heat
+    cdef double[::1] _fired
+    """Per rule, its fitness summed over this trial's decisions so far (``repeat_heat``)."""
+    cdef bint _bounded, _firing, _policy_gradient, _combined, _net, _skip_still
     cdef double[::1] _v
     cdef double[:, ::1] _w
     cdef double _w_sums[N_ACTIONS]
@@ -484,13 +489,17 @@ cdef class ActorCritic:
         self._gamma = config.gamma
         self._temperature = config.temperature
         self._epsilon = config.epsilon
+        self._heat = config.repeat_heat
         self._bounded = config.actor_bound is not None
         self._bound = config.actor_bound if self._bounded else 0.0
         self._firing = config.actor_normalization == "firing"
         self._policy_gradient = config.actor_update == "policy_gradient"
         self._combined = config.actions == "combined"
+        self._net = config.coefficients == "net"
+        self._skip_still = config.crash_critic == "skip"
         self._v = np.empty(64)
         self._w = np.empty((64, N_ACTIONS))
+        self._fired = np.zeros(64)
         memset(self._w_sums, 0, sizeof(self._w_sums))
         self._n_weights = 0
         self._now, self._next, self._tmp = Window(), Window(), Window()
@@ -534,8 +543,10 @@ cdef class ActorCritic:
                 cap *= 2
             v = np.empty(cap); v[:old] = self._v[:old]
             w = np.empty((cap, N_ACTIONS)); w[:old] = self._w[:old]
-            self._v, self._w = v, w
+            fired = np.zeros(cap); fired[:old] = self._fired[:old]
+            self._v, self._w, self._fired = v, w, fired
         for j in range(old, k):
+            self._fired[j] = 0.0
             self._v[j] = self._v_init
             self._w[j, 0] = self._w[j, 1] = self._w[j, 2] = self._w[j, 3] = self._w_init
         for j in range(N_ACTIONS):
@@ -581,22 +592,33 @@ cdef class ActorCritic:
                 s = self._w_sums[j]
                 values[j] = values[j] / s if s != 0.0 else 0.0
 
-    cdef double _boltzmann(self, const double* values, double* e) noexcept:
-        """Eq. 6, unnormalised: e_j = exp((A_j - max A) / T); returns sum_j e_j."""
+    cdef double _boltzmann(self, const double* values, double* e, double t) noexcept:
+        """Eq. 6 at temperature t, unnormalised: e_j = exp((A_j - max A) / t); returns sum_j e_j."""
         cdef double top = values[0], z = 0.0
         cdef int j
         for j in range(1, N_ACTIONS):
             if values[j] > top:
                 top = values[j]
         for j in range(N_ACTIONS):
-            e[j] = exp((values[j] - top) / self._temperature)
+            e[j] = exp((values[j] - top) / t)
             z += e[j]
         return z
 
-    cdef double _policy(self, const double* values, double* e) noexcept:
-        """What act() draws from: Eq. 6 unnormalised (returns its sum), or with an exploration
-        floor the normalised mixture (1 - epsilon) P_j + epsilon / m (returns 1)."""
-        cdef double z = self._boltzmann(values, e)
+    cdef double _temperature_at(self, Window a) noexcept:
+        """T, or with ``repeat_heat`` T (1 + repeat_heat * n(x)): n(x) is how much x's rules have
+        fired in this trial's decisions so far, weighted by their fitness at x."""
+        if self._heat == 0.0:
+            return self._temperature
+        cdef double seen = 0.0
+        cdef Py_ssize_t c
+        for c in range(a.n):
+            seen += self._fired[a.rules[c]] * a.phi[c]
+        return self._temperature * (1.0 + self._heat * (seen / a.phi_sum))
+
+    cdef double _policy(self, Window a, const double* values, double* e) noexcept:
+        """What act() draws from in state ``a``: Eq. 6 unnormalised (returns its sum), or with an
+        exploration floor the normalised mixture (1 - epsilon) P_j + epsilon / m (returns 1)."""
+        cdef double z = self._boltzmann(values, e, self._temperature_at(a))
         cdef int j
         if self._epsilon > 0.0:
             for j in range(N_ACTIONS):
@@ -615,6 +637,8 @@ cdef class ActorCritic:
         """Observe the first state of an episode (Step 1-3)."""
         self.net._read(x, self._x)
         self._observe(self._x, self._now)
+        if self._heat != 0.0:
+            self._fired[:] = 0.0
         self._has_x = self._has_act = True
         self._action = -1
 
@@ -625,8 +649,9 @@ cdef class ActorCritic:
         cdef double values[N_ACTIONS]
         cdef double e[N_ACTIONS]
         self._action_values(self._now, values)
-        cdef double z = self._policy(values, e)
+        cdef double z = self._policy(self._now, values, e)
         cdef int action = 0, j
+        cdef Py_ssize_t c
         cdef double u, acc, p
         if greedy:
             for j in range(1, N_ACTIONS):  # the first of the largest
@@ -639,6 +664,9 @@ cdef class ActorCritic:
             while acc <= u and action < N_ACTIONS - 1:
                 action += 1
                 acc += e[action]
+            if self._heat != 0.0:  # this decision counts towards the state's repetition
+                for c in range(self._now.n):
+                    self._fired[self._now.rules[c]] += self._now.phi[c]
         self._action = action
         self.last_action_index = action
         if not self._combined:
@@ -652,14 +680,19 @@ cdef class ActorCritic:
         return self._combine(action, values, e, z)
 
     cdef tuple _combine(self, int primary, const double* values, const double* e, double z):
-        """Eq. 7-9: the move made of ``primary`` and the better direction orthogonal to it."""
+        """Eq. 7-9: the move made of ``primary`` and the better direction orthogonal to it, with
+        k_i = max(A_i, 0) or (``coefficients: net``) max(A_i - A_opposite(i), 0)."""
         cdef int o1 = _ORTHOGONAL[primary][0], o2 = _ORTHOGONAL[primary][1], partner
         if values[o1] == values[o2]:
             partner = o1 if self._uniform() < 0.5 else o2
         else:
             partner = o1 if values[o1] > values[o2] else o2
         cdef double k1 = values[primary], k2 = values[partner]
-        if 0.0 > k1:  # k_i = max(A_i, 0)
+        if self._net:  # k_i = A_i - A_opposite(i): the net preference along each axis
+            k1 = k1 - values[_OPPOSITE[primary]]
+            k2 = k2 - values[_OPPOSITE[partner]] if k1 > 0.0 else 0.0  # a draw against its
+            # axis's preference moves along the drawn direction alone
+        if 0.0 > k1:  # k_i = max(., 0)
             k1 = 0.0
         if 0.0 > k2:
             k2 = 0.0
@@ -694,11 +727,17 @@ cdef class ActorCritic:
         cdef double v_now = self._value(now)
         cdef double v_next = 0.0 if terminal else self._value(self._next)
         cdef double td = reward + self._gamma * v_next - v_now  # Eq. 10
+        cdef int d
+        cdef bint still = self._skip_still and not terminal
+        if still:  # a crash leaves the agent where it was: no transition for the critic
+            for d in range(self.net.n_inputs):
+                if xn[d] != self._x[d]:
+                    still = False
+                    break
         if self.learning:
-            self._learn(now, td)
+            self._learn(now, td, not still)
         self.last_td = td
         self.last_value = v_now
-        cdef int d
         for d in range(self.net.n_inputs):
             self._x[d] = xn[d]
         if terminal:
@@ -708,8 +747,9 @@ cdef class ActorCritic:
         self._action = -1
         return td
 
-    cdef void _learn(self, Window a, double td) noexcept:
-        cdef double dv = self._beta_v * td
+    cdef void _learn(self, Window a, double td, bint critic) noexcept:
+        """Eq. 11 (unless ``critic`` is false) and Eq. 12 over the rules of ``a``."""
+        cdef double dv = self._beta_v * td if critic else 0.0
         cdef double dw1 = self._beta_w * td * self._credit_s[0]
         cdef double dw2 = self._beta_w * td * self._credit_s[1] if self._credit_n == 2 else 0.0
         cdef int a1 = self._credit_a[0], a2 = self._credit_a[1], i
@@ -795,7 +835,7 @@ cdef class ActorCritic:
         cdef double e[N_ACTIONS]
         cdef Window a = self._evaluate_point(x)
         self._action_values(a, values)
-        cdef double z = self._policy(values, e)
+        cdef double z = self._policy(a, values, e)
         return [e[j] / z for j in range(N_ACTIONS)]
 
     @property
@@ -849,10 +889,11 @@ cdef class ActorCritic:
             self._has_act, self._action, self._credit_n,
             (self._credit_a[0], self._credit_a[1]), (self._credit_s[0], self._credit_s[1]),
             (self.last_td, self.last_value, self.last_action_value, self.last_action_probability),
+            np.array(self._fired[:self._n_weights]),
         )
 
     def _set_episode_state(self, state):
-        x, has_act, action, credit_n, credit_a, credit_s, last = state
+        x, has_act, action, credit_n, credit_a, credit_s, last, fired = state
         self._has_x = x is not None
         if x is not None:
             self.net._read(x, self._x)
@@ -865,3 +906,5 @@ cdef class ActorCritic:
         self._credit_s[0], self._credit_s[1] = credit_s
         (self.last_td, self.last_value, self.last_action_value,
          self.last_action_probability) = last
+        self._sync_weights()
+        np.asarray(self._fired)[:len(fired)] = fired

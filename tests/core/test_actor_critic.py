@@ -222,3 +222,23 @@ def test_epsilon_must_be_a_probability():
     for bad in (-0.1, 1.0, float("nan")):
         with pytest.raises(ConfigError, match="epsilon"):
             LearnerConfig(epsilon=bad)
+
+
+def test_repeat_heat_warms_a_state_the_trial_keeps_returning_to():
+    learner = _one_rule([1.0, 0.0, 0.0, 0.0], temperature=0.1, repeat_heat=1.0)
+    cold = learner.probabilities([1.0, 1.0])
+    e = math.exp(1.0 / 0.1)
+    assert cold[0] == pytest.approx(e / (e + 3))  # first visit: T as given
+    for _ in range(10):
+        learner.act()  # ten decisions at the same state (phi = 1 there)
+    t = 0.1 * (1 + 1.0 * 10)
+    e = math.exp(1.0 / t)
+    assert learner.probabilities([1.0, 1.0])[0] == pytest.approx(e / (e + 3))
+    learner.reset([1.0, 1.0])  # a new trial forgets the repetitions
+    assert learner.probabilities([1.0, 1.0]) == pytest.approx(cold)
+    assert learner.act(greedy=True) == 0  # argmax is not affected
+
+
+def test_repeat_heat_must_not_be_negative():
+    with pytest.raises(ConfigError, match="repeat_heat"):
+        LearnerConfig(repeat_heat=-1.0)

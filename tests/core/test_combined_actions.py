@@ -108,3 +108,35 @@ def test_actor_bound_keeps_every_weight_within_it():
         learner.reset([0.0, 0.0])
     assert max(max(row) for row in learner.w) == 0.4
     assert learner.w[0][a] == 0.4 and learner.w_sums == pytest.approx(learner.w[0])
+
+
+def test_net_coefficients_combine_the_net_preferences_of_two_axes():
+    # Every value negative: max(A, 0) leaves only the drawn direction; the net preferences
+    # (up over down, right over left) still give a direction.
+    values = [-0.5, -1.0, -3.0, -2.0]
+    positive = _one_rule(values)
+    assert positive.act(greedy=True) == (0.0, 1.0)
+    net = _one_rule(values, coefficients="net")
+    move = net.act(greedy=True)
+    k_up, k_right = -0.5 - -1.0, -2.0 - -3.0
+    norm = math.hypot(k_up, k_right)
+    assert move == pytest.approx((k_right / norm, k_up / norm), abs=1e-15)
+    assert net.last_action_value == pytest.approx(norm, abs=1e-15)  # Eq. 9
+
+
+def test_net_coefficients_move_a_draw_against_its_axis_alone():
+    learner = _one_rule([0.0, -5.0, -0.2, -0.1], coefficients="net", temperature=10.0)
+    for _ in range(200):
+        learner.reset([0.0, 0.0])
+        move = learner.act()
+        if learner.last_action_index == DOWN:  # down is worse than up: no partner joins it
+            assert move == (0.0, -1.0)
+            return
+    raise AssertionError("down was never drawn at T = 10")
+
+
+def test_net_coefficients_equal_positive_ones_when_the_opposites_are_zero():
+    for values in ([0.5, 0.0, 0.0, 0.4], [0.3, 0.0, 0.2, 0.0]):
+        a = _one_rule(values).act(greedy=True)
+        b = _one_rule(values, coefficients="net").act(greedy=True)
+        assert a == pytest.approx(b, abs=1e-15)
