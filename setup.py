@@ -1,9 +1,12 @@
 import hashlib
+import os
+import shutil
 from pathlib import Path
 
 import numpy
 from Cython.Build import cythonize
 from setuptools import Extension, find_packages, setup
+from setuptools.command.build_ext import build_ext
 
 package_name = "swarm_nf_ros"
 
@@ -24,8 +27,22 @@ def _compiled(module: str) -> Extension:
     )
 
 
+class BuildExt(build_ext):
+    """In-place builds put each compiled module in place by a rename, never by rewriting the
+    file: a process that has the old module loaded goes on running it."""
+
+    def copy_file(self, infile, outfile, *args, **kwargs):  # type: ignore[no-untyped-def]
+        if not (self.inplace and str(outfile).endswith(".so")):
+            return super().copy_file(infile, outfile, *args, **kwargs)
+        tmp = f"{outfile}.{os.getpid()}.tmp"
+        shutil.copy2(infile, tmp)
+        os.replace(tmp, outfile)
+        return outfile, True
+
+
 setup(
     name=package_name,
+    cmdclass={"build_ext": BuildExt},
     version="0.1.0",
     packages=find_packages(include=[package_name, f"{package_name}.*"]),
     package_data={package_name: ["py.typed", "ros/data/*.xml", "core/*.pyi", "world/*.pyi"]},

@@ -15,11 +15,12 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from swarm_nf_ros.config import ScenarioConfig, apply_overrides, load_yaml, parse_override
+from swarm_nf_ros.config import ScenarioConfig
 from swarm_nf_ros.errors import SwarmNfError
-from swarm_nf_ros.scenarios import SCENARIOS, get_scenario
+from swarm_nf_ros.results import read_results
+from swarm_nf_ros.scenarios import SCENARIOS, resolve
 
-__all__ = ["load_scenario", "main"]
+__all__ = ["main"]
 
 EXIT_BAD_INPUT = 2
 
@@ -27,16 +28,6 @@ EXIT_BAD_INPUT = 2
 def _error(message: str) -> int:
     print(f"ERROR: {message}", file=sys.stderr)
     return EXIT_BAD_INPUT
-
-
-def load_scenario(
-    scenario: str | None, config: str | None, overrides: Sequence[str] = ()
-) -> ScenarioConfig:
-    """A preset or a YAML file, with ``section.key=value`` overrides applied."""
-    base = load_yaml(config) if config else get_scenario(scenario or "paper-b-swarm")
-    if not overrides:
-        return base
-    return apply_overrides(base, [parse_override(o) for o in overrides])
 
 
 def _add_scenario_args(p: argparse.ArgumentParser) -> None:
@@ -51,12 +42,12 @@ def _add_scenario_args(p: argparse.ArgumentParser) -> None:
     )
 
 
-def _experiment_overrides(args: argparse.Namespace, **extra: Any) -> list[str]:
-    out = list(args.set)
-    fields = {"episodes": args.episodes, "seed": args.seed, **extra}
-    out += [f"experiment.{k}={v}" for k, v in fields.items() if v is not None]
-    return out
-
+def _scenario(args: argparse.Namespace, **experiment: Any) -> ScenarioConfig:
+    """The scenario the arguments name: --scenario or --config, --set, --episodes, --seed."""
+    return resolve(
+        args.scenario, args.config, args.set,
+        episodes=getattr(args, "episodes", None), seed=getattr(args, "seed", None), **experiment,
+    )
 
 def _writable_dir(path: Path) -> None:
     try:
@@ -71,9 +62,7 @@ def _writable_dir(path: Path) -> None:
 def cmd_train(args: argparse.Namespace) -> int:
     from swarm_nf_ros.train import train
 
-    scenario = load_scenario(
-        args.scenario, args.config, _experiment_overrides(args, runs=args.runs)
-    )
+    scenario = _scenario(args, runs=args.runs)
     stamp = time.strftime("%Y%m%d-%H%M%S")
     out = Path(args.out) if args.out else Path("out") / f"{scenario.name}-{stamp}"
     if (out / "results.json").exists():
@@ -112,8 +101,7 @@ def cmd_train(args: argparse.Namespace) -> int:
 def cmd_run(args: argparse.Namespace) -> int:
     from swarm_nf_ros.ros.launch import LaunchOptions, launch
 
-    overrides = _experiment_overrides(args)
-    scenario = load_scenario(args.scenario, args.config, overrides)
+    scenario = _scenario(args)
     stamp = time.strftime("%Y%m%d-%H%M%S")
     out = Path(args.out) if args.out else Path("out") / f"run-{scenario.name}-{stamp}"
     if (out / "run.json").exists():
@@ -172,23 +160,6 @@ def cmd_bag(args: argparse.Namespace) -> int:
     return 0
 
 
-def _read_results(path: Path) -> dict[str, Any]:
-    import json
-
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise SwarmNfError(f"{path}: cannot read ({exc.strerror or exc})") from None
-    except json.JSONDecodeError:
-        raise SwarmNfError(f"{path}: not a results.json (invalid JSON)") from None
-    runs = data.get("runs") if isinstance(data, dict) else None
-    if not runs or not all(isinstance(r, dict) and r.get("episode_steps") for r in runs):
-        raise SwarmNfError(f"{path}: not a results.json (no runs with episode_steps)")
-    if len({len(r["episode_steps"]) for r in runs}) != 1:
-        raise SwarmNfError(f"{path}: runs have different numbers of episodes")
-    return typing.cast(dict[str, Any], data)
-
-
 def cmd_compare(args: argparse.Namespace) -> int:
     """Learning curves of several results.json files in one PNG (the paper's Fig. 7)."""
     from swarm_nf_ros.plots import plot_learning_curve
@@ -201,7 +172,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     shortest: list[int] = []
     panels: list[tuple[Any, Any, str]] = []
     for i, path in enumerate(paths):
-        data = _read_results(path)
+        data = read_results(path)
         label = labels[i] if labels else str(data.get("scenario") or path.parent.name)
         while label in curves:
             label += "'"
@@ -262,7 +233,7 @@ def cmd_arena(args: argparse.Namespace) -> int:
     from swarm_nf_ros.plots import plot_arena
     from swarm_nf_ros.world import make_world
 
-    scenario = load_scenario(args.scenario, args.config, args.set)
+    scenario = resolve(args.scenario, args.config, args.set)
     out = Path(args.out)
     _writable_dir(out.parent)
     w = scenario.world

@@ -41,8 +41,8 @@ __all__ = [
     "WorldConfig",
     "apply_overrides",
     "from_mapping",
-    "load_yaml",
     "parse_override",
+    "read_yaml",
     "to_mapping",
 ]
 
@@ -64,6 +64,19 @@ def _require(condition: bool, name: str, message: str, value: object) -> None:
 
 def _finite(name: str, value: float) -> None:
     _require(math.isfinite(value), name, "must be a finite number", value)
+
+
+def _on_segment(p: tuple[float, float], a: tuple[float, float], b: tuple[float, float]) -> bool:
+    """Whether point p lies on the closed segment a-b (a start on a wall)."""
+    ex, ey = b[0] - a[0], b[1] - a[1]
+    qx, qy = a[0] - p[0], a[1] - p[1]
+    if qx * ey - qy * ex != 0.0:
+        return False
+    ee = ex * ex + ey * ey
+    if ee == 0.0:
+        return (qx, qy) == (0.0, 0.0)
+    s = -(qx * ex + qy * ey) / ee
+    return 0.0 <= s <= 1.0
 
 
 @dataclass(frozen=True)
@@ -265,8 +278,6 @@ class WorldConfig:
         for i, ((ax, ay), (bx, by)) in enumerate(self.walls):
             for v in (ax, ay, bx, by):
                 _finite(f"walls[{i}]", v)
-        from swarm_nf_ros.world.geometry import segment_hits_segment  # imports this module
-
         seen: list[tuple[float, float]] = []
         for i, (x, y) in enumerate(self.starts):
             where = f"starts[{i}]"
@@ -302,7 +313,7 @@ class WorldConfig:
                     _require(not ob.contains(x, y), where, f"lies in obstacles[{k}]", [x, y])
                 for k, (a, b) in enumerate(self.walls):
                     _require(
-                        not segment_hits_segment((x, y), (0.0, 0.0), a, b), where,
+                        not _on_segment((x, y), a, b), where,
                         f"lies on walls[{k}]", [x, y],
                     )
             _require(
@@ -552,10 +563,9 @@ def apply_overrides(
     return from_mapping(ScenarioConfig, data)
 
 
-def load_yaml(path: str | Path) -> ScenarioConfig:
-    """A scenario from a YAML file; ``scenario:`` names a preset to start from."""
-    from swarm_nf_ros.scenarios import get_scenario  # scenarios imports this module
-
+def read_yaml(path: str | Path) -> dict[str, Any]:
+    """The mapping of sections in a scenario file (see :func:`swarm_nf_ros.scenarios.load_yaml`,
+    which resolves its ``scenario:`` key); every error names the file."""
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8")
@@ -571,16 +581,4 @@ def load_yaml(path: str | Path) -> ScenarioConfig:
         raise ConfigError(f"{path}: file is empty")
     if not isinstance(data, dict):
         raise ConfigError(f"{path}: must be a mapping of sections, got {type(data).__name__}")
-    data = dict(data)
-    try:
-        base_name = data.pop("scenario", None)
-        if base_name is not None:
-            if not isinstance(base_name, str):
-                raise ConfigError(f"scenario: must be a preset name, got {base_name!r}")
-            base = get_scenario(base_name)
-            data.setdefault("name", path.stem)
-            return apply_overrides(base, [data])
-        data.setdefault("name", path.stem)
-        return from_mapping(ScenarioConfig, data)
-    except ConfigError as exc:
-        raise type(exc)(f"{path}: {exc}") from None
+    return dict(data)

@@ -14,6 +14,8 @@ from typing import Any
 
 import numpy as np
 
+from swarm_nf_ros.results import Results
+
 __all__ = ["plot_fuzzy_growth", "plot_learning_curve", "plot_routes", "write_figures"]
 
 _COLOURS = ("tab:blue", "tab:red", "tab:green", "tab:purple", "tab:orange", "tab:brown")
@@ -192,7 +194,7 @@ def plot_fuzzy_growth(growth: Sequence[Sequence[Sequence[int]]], path: Path, tit
     return path
 
 
-def write_figures(results: dict[str, Any], out_dir: Path) -> list[Path]:
+def write_figures(results: Results, out_dir: Path) -> list[Path]:
     """Every picture of ``results`` (results.json's contents) into ``out_dir``."""
     out_dir.mkdir(parents=True, exist_ok=True)
     name = results["scenario"]
@@ -212,12 +214,13 @@ def write_figures(results: dict[str, Any], out_dir: Path) -> list[Path]:
                 f"{name}, run 0 (seed {first['seed']}): trial {episode}",
             )
         )
-    paths.append(
-        plot_routes(
-            first["greedy_route"], results["config"], out_dir / "routes_greedy.png",
-            f"{name}, run 0 (seed {first['seed']}): greedy route after training",
+    if first["greedy_route"] is not None:
+        paths.append(
+            plot_routes(
+                first["greedy_route"], results["config"], out_dir / "routes_greedy.png",
+                f"{name}, run 0 (seed {first['seed']}): greedy route after training",
+            )
         )
-    )
     paths.append(
         plot_fuzzy_growth(
             first["growth"], out_dir / "fuzzy_growth.png",

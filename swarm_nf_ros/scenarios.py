@@ -1,8 +1,13 @@
-"""The paper's experiments as named presets (Section 3.1 with Table I, Section 3.2 with Table II)."""
+"""The paper's experiments as named presets (Section 3.1 with Table I, Section 3.2 with Table II),
+and the one way to turn a preset or a YAML file plus overrides into a scenario (:func:`resolve`),
+which the CLI, the node parameters and the tests all use."""
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from dataclasses import replace
+from pathlib import Path
+from typing import Any
 
 from swarm_nf_ros.config import (
     ExperimentConfig,
@@ -11,10 +16,19 @@ from swarm_nf_ros.config import (
     RewardConfig,
     ScenarioConfig,
     WorldConfig,
+    apply_overrides,
+    from_mapping,
+    parse_override,
+    read_yaml,
 )
-from swarm_nf_ros.errors import UnknownScenarioError
+from swarm_nf_ros.errors import ConfigError, UnknownScenarioError
 
-__all__ = ["SCENARIOS", "SWARM_LEARNER", "TABLE_I_PG", "get_scenario"]
+__all__ = [
+    "DEFAULT_SCENARIO", "SCENARIOS", "SWARM_LEARNER", "TABLE_I_PG", "get_scenario", "load_yaml",
+    "resolve",
+]
+
+DEFAULT_SCENARIO = "paper-b-swarm"
 
 _GOAL_B = (Rect(x=(31.0, 36.0), y=(31.0, 36.0)),)
 _STARTS_B = ((1.0, 4.0), (3.0, 1.0))
@@ -84,6 +98,8 @@ alike) on the step out of it (the discrete presets' rule when Section 3.2 was me
 def _build() -> dict[str, ScenarioConfig]:
     table_i = LearnerConfig()
     b_world = WorldConfig(starts=_STARTS_B, goals=_GOAL_B)
+    # The swarm presets' results were measured with trials capped at 2000 steps (docs).
+    swarm_world = replace(b_world, max_steps=2000)
     presets = [
         ScenarioConfig(
             name="paper-a",
@@ -106,28 +122,28 @@ def _build() -> dict[str, ScenarioConfig]:
                 "gamma 0.998, v_init 100."
             ),
             learner=SWARM_LEARNER,
-            world=b_world,
+            world=swarm_world,
             rewards=_SWARM,
         ),
         ScenarioConfig(
             name="paper-b-swarm-printed",
             description="Simulation (b) with the swarm rewards of Eq. 13-15 as printed.",
             learner=table_i,
-            world=b_world,
+            world=swarm_world,
             rewards=_SWARM_PRINTED,
         ),
         ScenarioConfig(
             name="paper-c3",
             description="Simulation (c): three agents, (b)'s starts plus (1,1), swarm rewards.",
             learner=SWARM_LEARNER,
-            world=replace(b_world, starts=_STARTS_C3),
+            world=replace(swarm_world, starts=_STARTS_C3),
             rewards=_SWARM,
         ),
         ScenarioConfig(
             name="paper-c4",
             description="Simulation (c): four agents, paper-c3's starts plus (4,4), swarm rewards.",
             learner=SWARM_LEARNER,
-            world=replace(b_world, starts=_STARTS_C4),
+            world=replace(swarm_world, starts=_STARTS_C4),
             rewards=_SWARM,
         ),
         ScenarioConfig(
@@ -137,7 +153,7 @@ def _build() -> dict[str, ScenarioConfig]:
                 " learning on for 2000 trials (the paper's 2,000 in every simulation)."
             ),
             learner=SWARM_LEARNER,
-            world=replace(b_world, starts=((1.0, 22.0), (19.0, 1.0))),
+            world=replace(swarm_world, starts=((1.0, 22.0), (19.0, 1.0))),
             rewards=_SWARM,
             experiment=ExperimentConfig(
                 episodes=2000, learning=True, route_episodes=(1,), pretrain="paper-b-swarm"
@@ -191,3 +207,42 @@ def get_scenario(name: str) -> ScenarioConfig:
     except KeyError:
         known = ", ".join(SCENARIOS)
         raise UnknownScenarioError(f"unknown scenario {name!r} (known: {known})") from None
+
+
+def load_yaml(path: str | Path) -> ScenarioConfig:
+    """A scenario from a YAML file; ``scenario:`` names a preset to start from."""
+    data = read_yaml(path)
+    try:
+        base_name = data.pop("scenario", None)
+        data.setdefault("name", Path(path).stem)
+        if base_name is None:
+            return from_mapping(ScenarioConfig, data)
+        if not isinstance(base_name, str):
+            raise ConfigError(f"scenario: must be a preset name, got {base_name!r}")
+        return apply_overrides(get_scenario(base_name), [data])
+    except ConfigError as exc:
+        raise type(exc)(f"{path}: {exc}") from None
+
+
+def resolve(
+    scenario: str | None = None,
+    config: str | Path | None = None,
+    overrides: Sequence[str | Mapping[str, Any]] = (),
+    *,
+    episodes: int | None = None,
+    seed: int | None = None,
+    runs: int | None = None,
+) -> ScenarioConfig:
+    """A preset (default :data:`DEFAULT_SCENARIO`) or a YAML file, then ``section.key=value``
+    overrides (strings or nested mappings), then the experiment's episodes, seed and runs."""
+    if scenario is not None and config is not None:
+        raise ConfigError("give a preset or a scenario file, not both")
+    base = load_yaml(config) if config is not None else get_scenario(scenario or DEFAULT_SCENARIO)
+    updates: list[Mapping[str, Any]] = [
+        parse_override(o) if isinstance(o, str) else o for o in overrides
+    ]
+    experiment = {k: v for k, v in (("episodes", episodes), ("seed", seed), ("runs", runs))
+                  if v is not None}
+    if experiment:
+        updates.append({"experiment": experiment})
+    return apply_overrides(base, updates) if updates else base

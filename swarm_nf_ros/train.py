@@ -10,17 +10,15 @@ from __future__ import annotations
 import concurrent.futures as cf
 import copy
 import dataclasses
-import json
 import multiprocessing as mp
 import os
 import statistics
-import tempfile
 import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -28,6 +26,8 @@ from swarm_nf_ros.config import ScenarioConfig, to_mapping
 from swarm_nf_ros.core.actor_critic import FuzzyActorCritic
 from swarm_nf_ros.core.observation import input_size, observe
 from swarm_nf_ros.errors import ConfigError
+from swarm_nf_ros.progress import episode_progress
+from swarm_nf_ros.results import PretrainRecord, Results, RunRecord, Summary, write_results
 from swarm_nf_ros.scenarios import get_scenario
 from swarm_nf_ros.seeding import agent_rng, run_seed
 from swarm_nf_ros.world import Action, Position, SwarmWorld, make_world
@@ -40,8 +40,9 @@ __all__ = [
     "summarize",
     "train",
     "train_run",
-    "write_results",
 ]
+
+T = TypeVar("T")
 
 ProgressFn = Callable[[int], None]
 """Called after every episode with its step count."""
@@ -202,13 +203,13 @@ def train_run(
     run_index: int,
     out_dir: Path | None = None,
     progress: ProgressFn | None = None,
-) -> dict[str, Any]:
+) -> RunRecord:
     """One run: its episodes, then one greedy episode from the starts. A results.json entry."""
     t0 = time.perf_counter()
     exp = scenario.experiment
     seed = run_seed(exp.seed, run_index)
     env, learners = make_run(scenario, seed)
-    record: dict[str, Any] = {"seed": seed}
+    pretrained: PretrainRecord | None = None
     if exp.init_from is not None or exp.pretrain is not None:
         if exp.init_from is not None:
             root = Path(exp.init_from)
@@ -217,8 +218,8 @@ def train_run(
             if out_dir is None:
                 raise ConfigError("experiment.pretrain: needs an output folder for the learners")
             pre_dir = out_dir / "pretrain"
-            record["pretrain"] = train_run(pre, run_index, pre_dir, progress)
-            record["pretrain"]["scenario"] = pre.name
+            pretrained = PretrainRecord(**train_run(pre, run_index, pre_dir, progress),
+                                        scenario=pre.name)
             root = pre_dir / "learners"
         learners = _load_learners(scenario, root, run_index, seed)
     for learner in learners:
@@ -253,58 +254,65 @@ def train_run(
     if out_dir is not None:
         for i, learner in enumerate(learners):
             learner.save(learner_path(out_dir / "learners", run_index, i))
-    record.update(
-        {
-            "episode_steps": steps,
-            "capped": capped,
-            "episode_in_band": in_band,
-            "greedy_steps": greedy.arrivals,
-            "greedy_in_band": greedy.in_band_fraction,
-            "greedy_meet_step": greedy.meet_step,
-            "greedy_in_band_after_meeting": greedy.in_band_after_meeting,
-            "greedy_agent_in_band": greedy.agent_in_band_fraction,
-            "greedy_route": greedy.route,
-            "fuzzy": [
-                {"mfs": lr.net.mf_counts, "rules": lr.net.n_rules} for lr in learners
-            ],
-            "growth": growth,
-            "routes": routes,
-            "wall_s": round(time.perf_counter() - t0, 3),
-        }
+    record = RunRecord(
+        seed=seed,
+        episode_steps=steps,
+        capped=capped,
+        episode_in_band=in_band,
+        greedy_steps=greedy.arrivals,
+        greedy_in_band=greedy.in_band_fraction,
+        greedy_meet_step=greedy.meet_step,
+        greedy_in_band_after_meeting=greedy.in_band_after_meeting,
+        greedy_agent_in_band=greedy.agent_in_band_fraction,
+        greedy_route=[list(r) for r in greedy.route] if greedy.route is not None else None,
+        fuzzy=[{"mfs": lr.net.mf_counts, "rules": lr.net.n_rules} for lr in learners],
+        growth=growth,
+        routes=routes,
+        wall_s=round(time.perf_counter() - t0, 3),
     )
+    if pretrained is not None:
+        record["pretrain"] = pretrained
     return record
 
 
-def summarize(scenario: ScenarioConfig, runs: Sequence[dict[str, Any]]) -> dict[str, Any]:
+def summarize(scenario: ScenarioConfig, runs: Sequence[RunRecord]) -> Summary:
     """Figures over runs: the mean learning curve and how the greedy routes came out."""
     curves = np.array([r["episode_steps"] for r in runs], dtype=float)
     mean = curves.mean(axis=0)
-    below = np.flatnonzero(mean < 100)
     shortest = make_world(
         scenario.world, scenario.rewards, scenario.learner.gamma
     ).shortest_steps()
     last_arrivals = [_last_arrival(r["greedy_steps"]) for r in runs]
-    fractions = [r["greedy_in_band"] for r in runs if r["greedy_in_band"] is not None]
-    after = [r["greedy_in_band_after_meeting"] for r in runs
-             if r.get("greedy_in_band_after_meeting") is not None]
-    per_agent = [r["greedy_agent_in_band"] for r in runs
-                 if r.get("greedy_agent_in_band") is not None]
+    fractions = _given(r["greedy_in_band"] for r in runs)
+    after = _given(r["greedy_in_band_after_meeting"] for r in runs)
+    per_agent = _given(r["greedy_agent_in_band"] for r in runs)
     together = [r for r in runs if r["greedy_in_band"] is not None]
-    meets = [r["greedy_meet_step"] for r in together if r.get("greedy_meet_step") is not None]
-    return {
-        "mean_episode_steps": [round(float(m), 3) for m in mean],
-        "first_episode_mean_below_100": int(below[0]) + 1 if below.size else None,
-        "shortest_steps": shortest,
-        "greedy_last_arrival": last_arrivals,
-        "runs_greedy_shortest": sum(a is not None and a <= max(shortest) for a in last_arrivals),
-        "runs_greedy_arrived": sum(a is not None for a in last_arrivals),
-        "capped_episodes": sum(r["capped"] for r in runs),
-        "mean_greedy_in_band": round(statistics.fmean(fractions), 4) if fractions else None,
-        "mean_greedy_agent_in_band": _mean(per_agent),
-        "median_greedy_meet_step": statistics.median(meets) if meets else None,
-        "runs_greedy_never_met": len(together) - len(meets),
-        "mean_greedy_in_band_after_meeting": _mean(after),
-    }
+    meets = _given(r["greedy_meet_step"] for r in together)
+    return Summary(
+        mean_episode_steps=[round(float(m), 3) for m in mean],
+        first_episode_mean_below_100=_first_below(mean, 100),
+        first_episode_mean_below_twice_shortest=_first_below(mean, 2 * max(shortest)),
+        shortest_steps=shortest,
+        greedy_last_arrival=last_arrivals,
+        runs_greedy_shortest=sum(a is not None and a <= max(shortest) for a in last_arrivals),
+        runs_greedy_arrived=sum(a is not None for a in last_arrivals),
+        capped_episodes=sum(r["capped"] for r in runs),
+        mean_greedy_in_band=round(statistics.fmean(fractions), 4) if fractions else None,
+        mean_greedy_agent_in_band=_mean(per_agent),
+        median_greedy_meet_step=statistics.median(meets) if meets else None,
+        runs_greedy_never_met=len(together) - len(meets),
+        mean_greedy_in_band_after_meeting=_mean(after),
+    )
+
+
+def _given(values: Iterable[T | None]) -> list[T]:
+    return [v for v in values if v is not None]
+
+
+def _first_below(mean: np.ndarray, threshold: float) -> int | None:
+    """The first trial (1-based) whose mean over the runs is below ``threshold``."""
+    below = np.flatnonzero(mean < threshold)
+    return int(below[0]) + 1 if below.size else None
 
 
 def _mean(values: Sequence[float]) -> float | None:
@@ -343,7 +351,7 @@ def _count_episode(_steps: int) -> None:
         _counter.value += 1
 
 
-def _worker(scenario: ScenarioConfig, run_index: int, out_dir: Path | None) -> dict[str, Any]:
+def _worker(scenario: ScenarioConfig, run_index: int, out_dir: Path | None) -> RunRecord:
     return train_run(scenario, run_index, out_dir, _count_episode)
 
 
@@ -359,20 +367,20 @@ def train(
     out_dir: Path | None = None,
     workers: int | None = None,
     progress: bool = False,
-) -> dict[str, Any]:
-    """All runs of ``scenario``; results.json's contents (written if ``out_dir`` is given)."""
+) -> Results:
+    """All runs of ``scenario``; results.json's contents (written if ``out_dir`` is given).
+    ``progress``: a bar on a terminal, a line every few seconds elsewhere."""
     exp = scenario.experiment
     workers = max(1, min(workers or os.cpu_count() or 1, exp.runs))
     total = exp.runs * _episodes_per_run(scenario)
-    bar = _progress_bar(total, scenario.name) if progress else None
+    bar = episode_progress(total, scenario.name) if progress else None
     t0 = time.perf_counter()
     try:
         if workers == 1:
 
             def tick(steps: int) -> None:
                 if bar is not None:
-                    bar.update(1)
-                    bar.set_postfix(steps=steps, refresh=False)
+                    bar.episode_done(steps)
 
             runs = [train_run(scenario, r, out_dir, tick) for r in range(exp.runs)]
         else:
@@ -389,39 +397,21 @@ def train(
                 while pending:
                     _, pending = cf.wait(pending, timeout=0.25)
                     if bar is not None:
-                        bar.update(counter.value - done_before)
+                        for _ in range(counter.value - done_before):
+                            bar.episode_done(None)
                         done_before = counter.value
                 runs = [f.result() for f in futures]
     finally:
         if bar is not None:
             bar.close()
-    results = {
-        "scenario": scenario.name,
-        "config": to_mapping(scenario),
-        "runs": runs,
-        "summary": summarize(scenario, runs),
-        "wall_s": round(time.perf_counter() - t0, 3),
-        "workers": workers,
-    }
+    results = Results(
+        scenario=scenario.name,
+        config=to_mapping(scenario),
+        runs=runs,
+        summary=summarize(scenario, runs),
+        wall_s=round(time.perf_counter() - t0, 3),
+        workers=workers,
+    )
     if out_dir is not None:
         write_results(out_dir / "results.json", results)
     return results
-
-
-def _progress_bar(total: int, name: str) -> Any:
-    from tqdm import tqdm
-
-    return tqdm(total=total, desc=name, unit="ep", dynamic_ncols=True)
-
-
-def write_results(path: Path, results: dict[str, Any]) -> None:
-    """Write ``results`` as JSON atomically."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".results.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            json.dump(results, fh, separators=(",", ":"))
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise

@@ -5,11 +5,10 @@ from swarm_nf_ros.config import (
     RewardConfig,
     ScenarioConfig,
     apply_overrides,
-    load_yaml,
     parse_override,
 )
 from swarm_nf_ros.errors import ConfigError, UnknownScenarioError
-from swarm_nf_ros.scenarios import SCENARIOS, get_scenario
+from swarm_nf_ros.scenarios import SCENARIOS, get_scenario, load_yaml, resolve
 
 
 def test_learner_defaults_are_table_i():
@@ -192,3 +191,35 @@ def test_paper_a_takes_eq12_with_the_policy_gradient_factor():
     assert get_scenario("paper-a").learner == LearnerConfig(actor_update="policy_gradient")
     printed = apply_overrides(get_scenario("paper-a"), [parse_override("learner.actor_update=printed")])
     assert printed.learner == LearnerConfig()
+
+
+def test_one_resolver_takes_a_preset_or_a_file_then_overrides_then_the_experiment(tmp_path):
+    s = resolve("paper-a", None, ["learner.gamma=0.99"], episodes=7, seed=3, runs=2)
+    assert (s.name, s.learner.gamma) == ("paper-a", 0.99)
+    assert (s.experiment.episodes, s.experiment.seed, s.experiment.runs) == (7, 3, 2)
+    assert resolve().name == "paper-b-swarm"
+    path = tmp_path / "mine.yaml"
+    path.write_text("scenario: paper-a\nlearner: {gamma: 0.95}\n")
+    assert resolve(None, path, [{"learner": {"sigma": 0.2}}]).learner.sigma == 0.2
+    with pytest.raises(ConfigError, match="not both"):
+        resolve("paper-a", path)
+
+
+def test_config_is_a_leaf_module():
+    import ast
+    from pathlib import Path as P
+
+    import swarm_nf_ros.config as config
+
+    tree = ast.parse(P(config.__file__).read_text())
+    imported = {node.module for node in ast.walk(tree) if isinstance(node, ast.ImportFrom)}
+    imported |= {a.name for node in ast.walk(tree) if isinstance(node, ast.Import) for a in node.names}
+    assert {m for m in imported if m and m.startswith("swarm_nf_ros")} == {"swarm_nf_ros.errors"}
+
+
+def test_presets_carry_the_cap_their_documented_results_used():
+    for name in ("paper-b-swarm", "paper-b-swarm-printed", "paper-c3", "paper-c4", "paper-d",
+                 "paper-I-individual", "paper-I-swarm", "paper-II-individual", "paper-II-swarm"):
+        assert get_scenario(name).world.max_steps == 2000, name
+    for name in ("paper-a", "paper-b-individual"):
+        assert get_scenario(name).world.max_steps == 10_000, name

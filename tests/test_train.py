@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from swarm_nf_ros.cli import load_scenario
+from swarm_nf_ros.scenarios import resolve
 from swarm_nf_ros.train import train
 
 SHORT = ["experiment.runs=2", "experiment.episodes=12", "world.max_steps=3000"]
@@ -15,7 +15,7 @@ def _strip_timing(runs):
 
 
 def test_same_seed_same_runs_whatever_the_workers():
-    scenario = load_scenario("paper-b-swarm", None, SHORT)
+    scenario = resolve("paper-b-swarm", None, SHORT)
     one = train(scenario, workers=1)
     two = train(scenario, workers=2)
     assert _strip_timing(one["runs"]) == _strip_timing(two["runs"])
@@ -23,14 +23,14 @@ def test_same_seed_same_runs_whatever_the_workers():
 
 
 def test_run_r_depends_on_its_seed_only():
-    both = train(load_scenario("paper-a", None, [*SHORT, "experiment.seed=5"]), workers=1)
-    alone = train(load_scenario("paper-a", None, [*SHORT, "experiment.seed=6", "experiment.runs=1"]))
+    both = train(resolve("paper-a", None, [*SHORT, "experiment.seed=5"]), workers=1)
+    alone = train(resolve("paper-a", None, [*SHORT, "experiment.seed=6", "experiment.runs=1"]))
     assert _strip_timing(both["runs"])[1] == _strip_timing(alone["runs"])[0]
     assert both["runs"][0]["episode_steps"] != both["runs"][1]["episode_steps"]
 
 
 def test_results_fields():
-    res = train(load_scenario("paper-b-individual", None, SHORT), workers=1)
+    res = train(resolve("paper-b-individual", None, SHORT), workers=1)
     assert res["scenario"] == "paper-b-individual"
     for run in res["runs"]:
         assert len(run["episode_steps"]) == 12 and all(isinstance(s, int) for s in run["episode_steps"])
@@ -45,14 +45,14 @@ def test_results_fields():
 
 
 def test_the_printed_eq5_denominator_runs():
-    res = train(load_scenario("paper-a", None, [*SHORT, "learner.actor_normalization=weights"]))
+    res = train(resolve("paper-a", None, [*SHORT, "learner.actor_normalization=weights"]))
     assert len(res["runs"][0]["episode_steps"]) == 12
 
 
 def test_paper_d_trains_paper_b_swarm_then_learns_on_from_the_new_starts(tmp_path):
-    default = load_scenario("paper-d", None, [])
+    default = resolve("paper-d", None, [])
     assert default.experiment.learning and default.experiment.episodes == 2000
-    scenario = load_scenario(
+    scenario = resolve(
         "paper-d", None,
         ["experiment.runs=1", "experiment.episodes=2", "experiment.pretrain_episodes=10",
          "world.max_steps=2000"],
@@ -66,7 +66,7 @@ def test_paper_d_trains_paper_b_swarm_then_learns_on_from_the_new_starts(tmp_pat
 
 
 def test_paper_d_with_learning_off_evaluates_the_saved_learners(tmp_path):
-    scenario = load_scenario(
+    scenario = resolve(
         "paper-d", None,
         ["experiment.runs=1", "experiment.episodes=2", "experiment.pretrain_episodes=10",
          "world.max_steps=2000", "experiment.learning=false"],
@@ -88,12 +88,12 @@ def test_paper_d_with_learning_off_evaluates_the_saved_learners(tmp_path):
 
 def test_init_from_saved_learners(tmp_path):
     first = tmp_path / "first"
-    train(load_scenario("paper-a", None, SHORT), first, workers=1)
-    resumed = load_scenario(
+    train(resolve("paper-a", None, SHORT), first, workers=1)
+    resumed = resolve(
         "paper-a", None, [*SHORT, f"experiment.init_from={first / 'learners'}"]
     )
     res = train(resumed, workers=1)
-    fresh = train(load_scenario("paper-a", None, SHORT), workers=1)
+    fresh = train(resolve("paper-a", None, SHORT), workers=1)
     # Starting from trained learners, the first episodes are far shorter than from scratch.
     assert res["runs"][0]["episode_steps"][0] < fresh["runs"][0]["episode_steps"][0]
 
@@ -101,7 +101,7 @@ def test_init_from_saved_learners(tmp_path):
 def test_missing_init_from_is_a_clear_error(tmp_path):
     from swarm_nf_ros.errors import CheckpointError
 
-    scenario = load_scenario("paper-a", None, [*SHORT, f"experiment.init_from={tmp_path}"])
+    scenario = resolve("paper-a", None, [*SHORT, f"experiment.init_from={tmp_path}"])
     with pytest.raises(CheckpointError, match="no such learner file"):
         train(scenario, workers=1)
 
@@ -170,7 +170,7 @@ def _band_from_routes(routes, lo=1.5, hi=3.0):
 
 
 def test_greedy_meeting_and_per_agent_band_agree_with_the_route():
-    res = train(load_scenario("paper-c3", None, SHORT), workers=1)
+    res = train(resolve("paper-c3", None, SHORT), workers=1)
     for run in res["runs"]:
         steps = _band_from_routes(run["greedy_route"])
         every = [all(s) for s in steps]

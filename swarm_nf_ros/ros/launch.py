@@ -34,7 +34,7 @@ from swarm_nf_ros.ros.events import (
     RunAborted,
     RunFinished,
 )
-from swarm_nf_ros.ros.progress import Progress, episode_progress
+from swarm_nf_ros.progress import Progress, episode_progress
 
 if TYPE_CHECKING:
     from swarm_nf_ros.ros.system import InProcessRun

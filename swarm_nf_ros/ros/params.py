@@ -13,10 +13,10 @@ from rclpy.exceptions import InvalidParameterTypeException, ParameterUninitializ
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from swarm_nf_ros.config import ScenarioConfig, apply_overrides, load_yaml, parse_override
+from swarm_nf_ros.config import ScenarioConfig, apply_overrides
 from swarm_nf_ros.errors import ConfigError
 from swarm_nf_ros.ros.lockstep import LockstepConfig
-from swarm_nf_ros.scenarios import get_scenario
+from swarm_nf_ros.scenarios import resolve
 
 __all__ = [
     "AgentSettings",
@@ -119,17 +119,16 @@ def _declare(node: Node, params: dict[str, tuple[Any, str]]) -> dict[str, Any]:
 
 
 def _scenario(values: dict[str, Any]) -> ScenarioConfig:
-    base = load_yaml(values["config"]) if values["config"] else get_scenario(values["scenario"])
-    overrides = [parse_override(o) for o in values["overrides"]]
     if values["episodes"] < 0:
         raise ConfigError(f"parameter episodes: must be >= 0, got {values['episodes']}")
-    if values["episodes"]:
-        overrides.append({"experiment": {"episodes": values["episodes"]}})
     if values["seed"] < -1:
         raise ConfigError(f"parameter seed: must be >= 0 (or -1), got {values['seed']}")
-    if values["seed"] >= 0:
-        overrides.append({"experiment": {"seed": values["seed"]}})
-    return apply_overrides(base, overrides) if overrides else base
+    return resolve(
+        None if values["config"] else values["scenario"], values["config"] or None,
+        values["overrides"],
+        episodes=values["episodes"] or None,
+        seed=values["seed"] if values["seed"] >= 0 else None,
+    )
 
 
 def _positive(name: str, value: float) -> None:

@@ -128,7 +128,7 @@ def test_the_bag_tools_and_the_protocols_import_no_rclpy():
 
     modules = ["swarm_nf_ros.bag.commands", "swarm_nf_ros.bag.plot", "swarm_nf_ros.bag.reader",
                "swarm_nf_ros.bag.writer_process", "swarm_nf_ros.ros.lockstep",
-               "swarm_nf_ros.ros.pairing", "swarm_nf_ros.ros.events", "swarm_nf_ros.ros.progress"]
+               "swarm_nf_ros.ros.pairing", "swarm_nf_ros.ros.events", "swarm_nf_ros.progress"]
     code = (f"import sys\nfor m in {modules!r}: __import__(m)\n"
             "print(sorted(m for m in sys.modules if m.split('.')[0] in ('rclpy', 'rosidl_parser')))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)

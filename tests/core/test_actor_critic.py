@@ -242,3 +242,29 @@ def test_repeat_heat_warms_a_state_the_trial_keeps_returning_to():
 def test_repeat_heat_must_not_be_negative():
     with pytest.raises(ConfigError, match="repeat_heat"):
         LearnerConfig(repeat_heat=-1.0)
+
+
+def _with_meta(tmp_path, name, change):
+    import json
+
+    arrays = _trained().state_arrays()
+    meta = json.loads(str(arrays["meta"]))
+    change(meta)
+    arrays["meta"] = np.array(json.dumps(meta))
+    path = tmp_path / name
+    np.savez(path, **arrays)
+    return path
+
+
+@pytest.mark.parametrize(
+    ("name", "change", "message"),
+    [
+        ("no_config.npz", lambda m: m.pop("config"), "config"),
+        ("no_inputs.npz", lambda m: m.pop("n_inputs"), "inconsistent learner file"),
+        ("bad_rng.npz", lambda m: m.update(rng_kind="__class__"), "unknown bit generator"),
+        ("bad_state.npz", lambda m: m.update(rng={"nonsense": 1}), "inconsistent learner file"),
+    ],
+)
+def test_load_refuses_a_malformed_file_with_one_message(tmp_path, name, change, message):
+    with pytest.raises(CheckpointError, match=message):
+        FuzzyActorCritic.load(_with_meta(tmp_path, name, change))

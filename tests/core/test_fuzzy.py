@@ -96,3 +96,13 @@ def test_restore_rejects_a_rule_table_that_is_not_a_product():
     net = FuzzyNet(2, sigma=0.1, threshold=0.4)
     with pytest.raises(ValueError, match="Cartesian product"):
         net.restore([[1.0, 2.0], [1.0]], [(0, 0)])
+
+
+def test_evaluating_an_uncovered_input_does_not_stop_it_growing_later():
+    net = FuzzyNet(2, sigma=0.1, threshold=0.4)
+    net.grow([1.0, 1.0])
+    far = [5.0, 5.0]
+    assert net.activation(far).rules == ()  # uncovered: nothing fires, nothing grows
+    assert net.n_rules == 1
+    assert net.grow(far) == 3  # Eq. 3 still applies to it
+    assert net.activation(far).rules != ()

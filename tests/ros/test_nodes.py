@@ -7,7 +7,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.context import Context
 from rclpy.parameter import Parameter
 
-from swarm_nf_ros.cli import load_scenario
+from swarm_nf_ros.scenarios import resolve
 from swarm_nf_ros.errors import ConfigError
 from swarm_nf_ros.ros.agent_node import AgentNode
 from swarm_nf_ros.ros.convert import event_from_msg
@@ -35,7 +35,7 @@ def _params(scenario, episodes, seed=0, overrides=()):
 
 
 def _headless_steps(scenario, episodes, seed, overrides=()):
-    s = load_scenario(scenario, None, [*overrides, f"experiment.seed={seed}"])
+    s = resolve(scenario, None, [*overrides, f"experiment.seed={seed}"])
     env, learners = make_run(s, seed)
     return [run_episode(env, learners).steps for _ in range(episodes)], learners
 

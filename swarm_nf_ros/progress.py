@@ -1,4 +1,5 @@
-"""The launcher's progress display: a bar on a terminal, a line now and then anywhere else.
+"""Progress over episodes (``swarm-nf run``, ``swarm-nf train``): a bar on a terminal, a line
+now and then anywhere else.
 
 A tqdm bar redraws itself with carriage returns; written to a file or a pipe (a CI log, ``>
 run.log``) every redraw becomes a line of its own. So the bar is only shown where the stream is
@@ -19,8 +20,8 @@ LINE_INTERVAL_S = 10.0
 
 
 class Progress(Protocol):
-    def episode_done(self, steps: int) -> None:
-        """One more episode, of ``steps`` steps."""
+    def episode_done(self, steps: int | None) -> None:
+        """One more episode, of ``steps`` steps (None: not known here)."""
 
     def close(self) -> None: ...
 
@@ -31,9 +32,10 @@ class _Bar:
 
         self._bar: Any = tqdm(total=total, desc=name, unit="ep", dynamic_ncols=True, file=stream)
 
-    def episode_done(self, steps: int) -> None:
+    def episode_done(self, steps: int | None) -> None:
         self._bar.update(1)
-        self._bar.set_postfix(steps=steps, refresh=False)
+        if steps is not None:
+            self._bar.set_postfix(steps=steps, refresh=False)
 
     def close(self) -> None:
         self._bar.close()
@@ -61,7 +63,7 @@ class LineProgress:
         self._steps: int | None = None
         self._shown = 0
 
-    def episode_done(self, steps: int) -> None:
+    def episode_done(self, steps: int | None) -> None:
         self.done += 1
         self._steps = steps
         if self._clock() - self._last_line_at >= self._interval_s:
@@ -72,8 +74,8 @@ class LineProgress:
             self._line()
 
     def _line(self) -> None:
-        self._stream.write(f"{self.name}: {self.done}/{self.total} episodes, last {self._steps} "
-                           "steps\n")
+        last = "" if self._steps is None else f", last {self._steps} steps"
+        self._stream.write(f"{self.name}: {self.done}/{self.total} episodes{last}\n")
         self._stream.flush()
         self._last_line_at = self._clock()
         self._shown = self.done

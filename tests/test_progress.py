@@ -1,8 +1,8 @@
-"""The launcher's progress display (swarm_nf_ros.ros.progress): a bar only on a terminal."""
+"""The progress display (swarm_nf_ros.progress): a bar only on a terminal."""
 
 import io
 
-from swarm_nf_ros.ros.progress import LineProgress, episode_progress
+from swarm_nf_ros.progress import LineProgress, episode_progress
 
 
 class _Clock:
