@@ -26,7 +26,7 @@ venv: $(BUILT)
 build: $(BUILT)
 
 run: $(BUILT)
-	$(VENV)/bin/swarm-nf run --scenario paper-b-swarm --episodes 300 --set world.max_steps=400 \
+	$(VENV)/bin/swarm-nf run --scenario paper-b-swarm --episodes 1000 --set world.max_steps=400 \
 		--out out/run-paper-b-swarm-$(STAMP_TIME)
 
 train: $(BUILT)

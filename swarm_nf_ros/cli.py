@@ -127,7 +127,37 @@ def cmd_run(args: argparse.Namespace) -> int:
         bag_name=args.bag_name or "",
         background_recorder=not args.foreground_recorder,
     )
-    return launch(opts)
+    code = launch(opts)
+    if code == 0 and not args.no_eval:
+        _evaluate_run(scenario, out)
+    return code
+
+
+def _evaluate_run(scenario: ScenarioConfig, out: Path) -> None:
+    """What the agents learned: one greedy episode of the learners they saved (headless, the
+    same world and learner code), printed, in ``greedy.json`` and drawn beside run.json."""
+    import json
+
+    from swarm_nf_ros.config import to_mapping
+    from swarm_nf_ros.plots import plot_routes
+    from swarm_nf_ros.train import evaluate_saved
+    from swarm_nf_ros.world import make_world
+
+    paths = [out / "learners" / f"agent_{i}.npz" for i in range(scenario.world.n_agents)]
+    if not all(p.exists() for p in paths):
+        print("no greedy evaluation: an agent saved no learner", file=sys.stderr)
+        return
+    ep = evaluate_saved(scenario, paths)
+    shortest = make_world(scenario.world, scenario.rewards, scenario.learner.gamma).shortest_steps()
+    greedy = {"arrivals": ep.arrivals, "shortest_steps": shortest,
+              "in_band_fraction": ep.in_band_fraction, "route": ep.route}
+    (out / "greedy.json").write_text(json.dumps(greedy))
+    assert ep.route is not None
+    png = plot_routes(ep.route, to_mapping(scenario), out / "routes_greedy.png",
+                      f"{scenario.name}: greedy routes of the learners the agents saved")
+    band = "-" if ep.in_band_fraction is None else f"{ep.in_band_fraction:.2f}"
+    print(f"greedy evaluation of the saved learners: arrival step per agent {ep.arrivals} "
+          f"(shortest {shortest}), in-band fraction {band}; wrote {png}")
 
 
 def cmd_bag(args: argparse.Namespace) -> int:
@@ -290,6 +320,8 @@ def build_parser() -> argparse.ArgumentParser:
                    "runs in SCHED_IDLE once it has matched every topic, and the world waits "
                    "for it when it falls behind)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--no-eval", action="store_true",
+                   help="skip the greedy evaluation of the saved learners after the run")
     p.set_defaults(func=cmd_run)
 
     p = sub.add_parser("bag", help="inspect a recorded bag (folder or .mcap)")

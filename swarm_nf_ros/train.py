@@ -34,6 +34,8 @@ from swarm_nf_ros.world import Action, Position, SwarmWorld, make_world
 
 __all__ = [
     "EpisodeResult",
+    "evaluate_greedy",
+    "evaluate_saved",
     "learner_path",
     "make_run",
     "run_episode",
@@ -165,6 +167,26 @@ def run_episode(
     )
 
 
+def evaluate_greedy(env: SwarmWorld, learners: Sequence[FuzzyActorCritic]) -> EpisodeResult:
+    """One greedy episode (argmax of Eq. 5, learning off) from the starts, with the routes.
+    It runs on copies: the learners given stay exactly as they are."""
+    evaluated = copy.deepcopy(list(learners))
+    for learner in evaluated:
+        learner.learning = False
+    return run_episode(env, evaluated, greedy=True, record_route=True)
+
+
+def evaluate_saved(scenario: ScenarioConfig, paths: Sequence[Path]) -> EpisodeResult:
+    """:func:`evaluate_greedy` of the learners saved at ``paths`` (one per agent, in order),
+    say those a ROS run's agent nodes wrote."""
+    if len(paths) != scenario.world.n_agents:
+        raise ConfigError(f"{scenario.name} has {scenario.world.n_agents} agents, got "
+                          f"{len(paths)} learner files")
+    env, _ = make_run(scenario, scenario.experiment.seed)
+    learners = [FuzzyActorCritic.load(p, scenario.learner) for p in paths]  # their own streams
+    return evaluate_greedy(env, learners)
+
+
 def learner_path(root: Path, run_index: int, agent_index: int) -> Path:
     return root / f"run_{run_index}" / f"agent_{agent_index}.npz"
 
@@ -245,11 +267,7 @@ def train_run(
         if progress is not None:
             progress(ep.steps)
 
-    # The greedy evaluation runs on copies: the saved learners are the trained ones exactly.
-    evaluated = copy.deepcopy(learners)
-    for learner in evaluated:
-        learner.learning = False
-    greedy = run_episode(env, evaluated, greedy=True, record_route=True)
+    greedy = evaluate_greedy(env, learners)
 
     if out_dir is not None:
         for i, learner in enumerate(learners):

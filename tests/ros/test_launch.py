@@ -111,6 +111,9 @@ def test_ros_runs_equal_the_headless_runner(
             busy = "the CPU is busy" in capsys.readouterr().out  # then at normal priority
             assert busy or "recording in the background (SCHED_IDLE" in log, log[-2000:]
         assert all(e["timeouts"] == 0 for e in record["episodes"])
+        greedy = json.loads((out / "greedy.json").read_text())  # what the agents learned
+        assert greedy["arrivals"] == headless["greedy_steps"], mode
+        assert (out / "routes_greedy.png").exists()
         for i in range(len(headless["greedy_steps"])):
             ros = _learner_arrays(out / "learners" / f"agent_{i}.npz")
             ref = _learner_arrays(tmp_path / "train" / "learners" / "run_0" / f"agent_{i}.npz")
