@@ -103,7 +103,7 @@ class LearnerConfig:
     """m: the number of discrete actions (up, down, left, right)."""
     actor_normalization: ActorNormalization = "firing"
     """Denominator of Eq. 5: ``firing`` divides by sum_k phi_k (as Eq. 4 does), ``weights``
-    by sum_k w_kj as printed. See the README, "Departures from the paper"."""
+    by sum_k w_kj as printed. See docs/departures.md."""
     actor_bound: float | None = None
     """Bounded preferences: with a value b, Eq. 12 keeps every actor weight w_kj in [-b, b], so
     the Boltzmann policy (Eq. 6) keeps every action's probability above exp(-2b / T) relative to
@@ -112,7 +112,7 @@ class LearnerConfig:
     """Eq. 12's step for the action taken: ``printed`` beta_w * TD * phi_k;
     ``policy_gradient`` that times (1 - P(a_t | x_t)), the taken action's part of the gradient of
     log P (Eq. 6): an action already near-certain stops gaining weight, so a preference learned
-    early can still be overturned. See the README, "Departures from the paper"."""
+    early can still be overturned. See docs/departures.md."""
     actions: ActionMode = "discrete"
     """``discrete``: one of the m = 4 moves (Section 3.1). ``combined``: a move in any direction,
     the linear combination of the two dominant orthogonal directions (Eq. 7-9, Section 3.2);
@@ -349,8 +349,8 @@ class RewardConfig:
     min_dis: float = 1.5
     max_dis: float = 3.0
     swarm_rule: SwarmRule = "printed"
-    """How the swarm term is handed out (only with ``swarm: true``; see the README, "Swarm
-    rewards: what the paper prints and what works"):
+    """How the swarm term is handed out (only with ``swarm: true``; see
+    docs/swarm_rewards.md):
 
     * ``printed``: Eq. 15 as printed, +r_swarm on every step in band, r_a-swarm on every step
       out of band. At gamma 0.9 hovering in band is worth ~10, the goal 57 steps away 0.25.

@@ -43,14 +43,12 @@ _SWARM = RewardConfig(swarm=True, swarm_rule="new_cell", r_swarm=0.3, r_a_swarm=
 """The swarm presets' rewards: Eq. 15's +r_swarm in band / r_a-swarm out of band, at +-0.3
 rather than Table I's +-1, paid only on a step into a cell the agent has not been in during the
 episode (``swarm_rule: new_cell``): the move that carries the formation on is rewarded, staying
-in formation on the spot is not. With :data:`SWARM_LEARNER`. See the README, "Swarm rewards:
-what the paper prints and what works"."""
+in formation on the spot is not. With :data:`SWARM_LEARNER`. Why: docs/swarm_rewards.md."""
 TABLE_I_PG = LearnerConfig(actor_update="policy_gradient")
 """Table I's learner with Eq. 12's step scaled by 1 - P(a_t | x_t) (``actor_update:
 policy_gradient``): an action that is already near-certain stops gaining weight, so a detour
-that gathered a large weight early can still be unlearned. paper-a, 100 runs each: the greedy
-route is the shortest (70) in 96 against 86 with Eq. 12 as printed (Fisher p = 0.024). See the
-README, "Departures from the paper"."""
+that gathered a large weight early can still be unlearned (departure 18 in docs/departures.md,
+with its measurement)."""
 SWARM_LEARNER = LearnerConfig(gamma=0.998, v_init=100.0)
 """Table I's learner with gamma 0.998 and v_init = r_goal = 100. At 0.9 the goal 57 steps away
 is worth 100 * 0.9^57 = 0.25 from the start, less than any swarm term that shapes routes; at
@@ -63,7 +61,7 @@ is what trapped Eq. 15 as printed at this gamma."""
 
 TABLE_II = LearnerConfig(actions="combined", sigma=0.5, gamma=0.99, v_init=10.0)
 """Table II's learner (its values are Table I's) with combined moves (Eq. 7-9) and three
-departures, each measured (see the README, "Departures from the paper"): sigma 0.5 arena units,
+departures, each measured (docs/departures.md): sigma 0.5 arena units,
 not 0.1 (at 0.1 continuous positions grow ~200 membership functions per dimension; 0.5 gives
 about the paper's 105 in all); gamma 0.99, not 0.9 (routes of 49-85 steps: at 0.9 the goal is
 worth 100 * 0.9^85 = 0.013 from the maze's start); v_init 10, not 1 (Table II multiplies the
@@ -80,7 +78,7 @@ MAZE_OBSTACLES = (
 )
 """The maze (the paper's Fig. 12 is not in its text): three walls one unit thick, alternately
 from the bottom and the top, leave 8-unit gaps at the top, bottom and top; the route from
-(1, 1) to the goal must snake through all three (see the README's drawing)."""
+(1, 1) to the goal must snake through all three (drawn in docs/model.md)."""
 _MAZE = WorldConfig(
     space="continuous", starts=_STARTS_II, goals=_GOAL_II, max_steps=2000,
     obstacles=MAZE_OBSTACLES,

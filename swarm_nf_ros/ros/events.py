@@ -1,7 +1,7 @@
 """The episode events of ``/swarm/episode`` as typed records, and their one codec. No rclpy.
 
 On the wire an event is a ``diagnostic_msgs/DiagnosticArray`` whose first status has the event's
-kind as its message and the details as string key-values (the README's topic table). The world
+kind as its message and the details as string key-values (the topic table in README.md). The world
 sends them, the agents, the recorder and the launcher's monitor follow them, and the bag tools
 read them back from a recording; all of them go through :func:`encode_event` and
 :func:`decode_event` (:mod:`swarm_nf_ros.ros.convert` wraps them for rclpy messages), so a key or

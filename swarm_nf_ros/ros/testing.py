@@ -149,7 +149,7 @@ def running_system(
     with ``bag_root``, also the recorder, writing ``bag_root/bag_name``.
 
     ``world_params``, ``agent_params`` (per agent index) and ``recorder_params`` are further
-    ROS parameters (the README's parameter table). ``domain_id`` defaults to :func:`next_domain_id`. The nodes are
+    ROS parameters (docs/ros.md's parameter table). ``domain_id`` defaults to :func:`next_domain_id`. The nodes are
     destroyed and the context shut down on leaving (a recorder still running closes its bag).
     """
     shared: dict[str, Any] = {"episodes": episodes, "seed": seed}

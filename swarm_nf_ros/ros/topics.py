@@ -1,4 +1,4 @@
-"""Topic names, QoS and the meaning of the numbers in the messages (the README's topic table).
+"""Topic names, QoS and the meaning of the numbers in the messages (the topic table in README.md).
 
 Every per-step message carries the step's sim-time stamp; an agent pairs its pose and its reward
 by stamp, never by arrival order. The names live in :mod:`swarm_nf_ros.ros.names` (no rclpy, so

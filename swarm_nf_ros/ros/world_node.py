@@ -218,7 +218,7 @@ def main(argv: Sequence[str] | None = None, *, hard_exit: bool = False) -> int:
     parser = argparse.ArgumentParser(
         prog="world_node",
         description="The arena, rewards and sim time. ROS parameters after --ros-args "
-        "(-p scenario:=paper-a, --params-file FILE); see the README.",
+        "(-p scenario:=paper-a, --params-file FILE); see docs/ros.md.",
     )
     return node_main(parser, argv, lambda _args: (WorldNode, "world"), hard_exit=hard_exit)
 

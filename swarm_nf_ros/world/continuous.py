@@ -1,6 +1,6 @@
 """The continuous arena of Section 3.2, shaped like PettingZoo's ``ParallelEnv``.
 
-Rules (the paper states none of them; these are ours, see the README):
+Rules (the paper states none of them; these are ours, docs/departures.md):
 
 * Positions are real, in the closed square [0, width] x [0, height]. An action is a direction
   (dx, dy), scaled to a move of ``step_length`` (a grid move index 0-3 is taken as that axis

@@ -1,6 +1,6 @@
 """The discrete arena of Section 3.1, shaped like PettingZoo's ``ParallelEnv``.
 
-Rules (the paper leaves the collision rules unstated; these are ours, see the README):
+Rules (the paper leaves the collision rules unstated; these are ours, docs/departures.md):
 
 * Cells are 1..width by 1..height with walls on four sides. Action 0, 1, 2, 3 moves one cell up
   (+y), down (-y), left (-x), right (+x); ``None`` stays (the ROS world's missing action).
