@@ -47,7 +47,7 @@ __all__ = [
 ]
 
 ActorNormalization = Literal["firing", "weights"]
-SwarmRule = Literal["printed", "transition", "shaping", "new_cell"]
+SwarmRule = Literal["printed", "transition", "shaping", "new_cell", "progress"]
 Space = Literal["grid", "continuous"]
 ActionMode = Literal["discrete", "combined"]
 Coefficients = Literal["positive", "net"]
@@ -362,7 +362,11 @@ class RewardConfig:
       band, r_a-swarm out of band and 0 once the agent arrived or travels alone (Ng et al.
       1999); gamma is ``shaping_gamma``, or the learner's gamma when that is unset.
     * ``new_cell``: Eq. 15's +r_swarm / r_a-swarm, but only on a step into a cell the agent has
-      not been in during this episode, so hovering or looping collects nothing."""
+      not been in during this episode, so hovering or looping collects nothing.
+    * ``progress``: Eq. 15's +r_swarm / r_a-swarm, but only on a step that brings the agent
+      nearer the goal than it has been in this episode (distance along the free space:
+      swarm_nf_ros.world.distance), so the swarm term is paid at most once per stretch of route
+      and never for wandering, in open space or in a maze."""
     shaping_gamma: float | None = None
     """gamma of ``swarm_rule: shaping``; None (the default) takes ``learner.gamma``."""
 

@@ -12,7 +12,7 @@ Plane geometry: a move is the segment p + t d, t in [0, 1]; every test is on tha
 so no move tunnels through a wall, however thin. Rectangles are closed: touching one counts.
 """
 
-from libc.math cimport floor, isfinite
+from libc.math cimport INFINITY, floor, isfinite
 
 import math
 
@@ -47,8 +47,12 @@ cdef enum Rule:
     TRANSITION = 1
     SHAPING = 2
     NEW_CELL = 3
+    PROGRESS = 4
 
-_RULES = {"printed": PRINTED, "transition": TRANSITION, "shaping": SHAPING, "new_cell": NEW_CELL}
+_RULES = {
+    "printed": PRINTED, "transition": TRANSITION, "shaping": SHAPING, "new_cell": NEW_CELL,
+    "progress": PROGRESS,
+}
 
 
 cdef inline double _hypot(double x, double y):
@@ -186,7 +190,7 @@ cdef class Physics:
     cdef double _width, _height, _step_length, _reach
     cdef double _goal, _crash, _corner_cost, _r_swarm, _r_a_swarm, _min_dis, _max_dis
     cdef double _shaping_gamma
-    cdef bint _swarm, _a_swarm_distance, _tracks_band, _tracks_cells
+    cdef bint _swarm, _a_swarm_distance, _tracks_band, _tracks_cells, _tracks_progress
     cdef int _rule
     cdef double[:, ::1] _rects
     cdef double[:, ::1] _segments
@@ -214,6 +218,10 @@ cdef class Physics:
     cdef unsigned char[::1] _among
     cdef unsigned char[::1] _stays
     cdef int[::1] _claims
+    cdef double[:, ::1] _field
+    cdef double _spacing
+    cdef double[::1] _best
+    cdef unsigned char[::1] _nearer
 
     def __init__(self, world, rewards, double shaping_gamma):
         self.n = len(world.starts)
@@ -236,6 +244,7 @@ cdef class Physics:
         self._shaping_gamma = shaping_gamma
         self._tracks_band = self._swarm and self._rule in (TRANSITION, SHAPING)
         self._tracks_cells = self._swarm and self._rule == NEW_CELL
+        self._tracks_progress = False
         self._rects = np.array([o.bounds for o in world.obstacles], dtype=np.float64).reshape(-1, 4)
         self._segments = np.array(
             [[a[0], a[1], b[0], b[1]] for a, b in world.walls], dtype=np.float64
@@ -272,6 +281,10 @@ cdef class Physics:
         self._visited = np.zeros(
             (n if self._tracks_cells else 0, world.width + 1, world.height + 1), dtype=np.uint8
         )
+        self._field = np.zeros((0, 0))
+        self._spacing = 1.0
+        self._best = np.full(n, np.inf)
+        self._nearer = np.zeros(n, dtype=np.uint8)
         self.step_count = 0
         self.swarm_in_band = False
         self.truncated = False
@@ -294,6 +307,25 @@ cdef class Physics:
             self._visited[:, :, :] = 0
             for i in range(self.n):
                 self._visit(i)
+        if self._tracks_progress:
+            for i in range(self.n):
+                self._best[i] = self._goal_distance(i)
+                self._nearer[i] = 0
+
+    def set_goal_distance_field(self, field, double spacing):
+        """The distance to the goal at the nodes (k * spacing, l * spacing): field[k, l]
+        (inf where no route leads); ``swarm_rule: progress`` judges progress by it."""
+        if spacing <= 0.0:
+            raise ValueError(f"spacing must be > 0, got {spacing}")
+        self._field = np.ascontiguousarray(field, dtype=np.float64)
+        self._spacing = spacing
+        self._tracks_progress = self._swarm and self._rule == PROGRESS
+
+    def goal_distance(self, int i):
+        """Agent i's distance to the goal by the field: on the grid its cell's; on the plane the
+        min over the four nodes around it of the node's distance plus the straight line to it
+        (inf without a field or a route)."""
+        return self._goal_distance(i)
 
     def position(self, int i):
         return (self.pos[i, 0], self.pos[i, 1])
@@ -667,10 +699,28 @@ cdef class Physics:
             cy = <Py_ssize_t>floor(self.pos[i, 1])
         return self._visited[i, cx, cy]
 
+    cdef double _goal_distance(self, int i) noexcept:
+        cdef Py_ssize_t kx, ky, cx, cy, nx = self._field.shape[0], ny = self._field.shape[1]
+        cdef double x = self.pos[i, 0], y = self.pos[i, 1], s = self._spacing, best = INFINITY, d
+        if nx == 0:
+            return INFINITY
+        if self.grid:
+            return self._field[<Py_ssize_t>x, <Py_ssize_t>y]
+        kx = <Py_ssize_t>floor(x / s)
+        ky = <Py_ssize_t>floor(y / s)
+        for cx in range(kx, kx + 2):
+            for cy in range(ky, ky + 2):
+                if 0 <= cx < nx and 0 <= cy < ny and isfinite(self._field[cx, cy]):
+                    d = self._field[cx, cy] + _hypot(x - cx * s, y - cy * s)
+                    if d < best:
+                        best = d
+        return best
+
     cdef int _swarm_terms(self, int travelling) except -1:
         """The band after the moves among the agents travelling at the start of the step, and
         the swarm term of ``rewards.swarm_rule`` (see ``swarm_nf_ros.world.base``)."""
         cdef int i
+        cdef double d
         cdef bint together = travelling > 1
         if together:
             self._band_states(self.band, self._band_now_d, 0)
@@ -682,6 +732,14 @@ cdef class Physics:
             self.swarm_in_band = False
         if self._tracks_band:
             self._band_states(self._band_after_in, self._band_after_d, 1)
+        if self._tracks_progress:
+            for i in range(self.n):
+                self._nearer[i] = 0
+                if self.active[i]:
+                    d = self._goal_distance(i)
+                    if d < self._best[i]:
+                        self._nearer[i] = 1
+                        self._best[i] = d
         if self._swarm:
             for i in range(self.n):
                 if not self.active[i]:
@@ -694,6 +752,9 @@ cdef class Physics:
                             self.reward[i] += self._term(self.band[i], self._band_now_d[i])
                     elif self._rule == NEW_CELL:
                         if not self._visited_now(i):
+                            self.reward[i] += self._term(self.band[i], self._band_now_d[i])
+                    elif self._rule == PROGRESS:
+                        if self._nearer[i]:
                             self.reward[i] += self._term(self.band[i], self._band_now_d[i])
                 if self._rule == SHAPING:
                     self.reward[i] += (

@@ -26,6 +26,9 @@ one implementation of these rules; this class gives it the ParallelEnv API.
     gamma^T Phi(s_T) - Phi(s_0) whatever the route.
   - ``new_cell``: as ``printed``, but only on a step into a cell (on the continuous arena: a
     unit square) the agent has not been in during this episode.
+  - ``progress``: as ``printed``, but only on a step that takes the agent nearer the goal than it
+    has been in this episode, the distance measured along the free space
+    (:mod:`swarm_nf_ros.world.distance`).
 * The episode ends when every agent has arrived, or is truncated at ``max_steps``.
 """
 
@@ -37,6 +40,7 @@ import numpy as np
 
 from swarm_nf_ros._compiled import load
 from swarm_nf_ros.config import RewardConfig, WorldConfig
+from swarm_nf_ros.world.distance import goal_distance_field
 
 if TYPE_CHECKING:
     from swarm_nf_ros.world._physics import Physics
@@ -78,6 +82,8 @@ class SwarmWorld:
             raise ValueError("swarm_rule shaping needs gamma or rewards.shaping_gamma")
         self.shaping_gamma = 1.0 if shaping_gamma is None else float(shaping_gamma)
         self._physics = Physics(world, rewards, self.shaping_gamma)
+        if rewards.swarm and rewards.swarm_rule == "progress":
+            self._physics.set_goal_distance_field(*goal_distance_field(world, self._physics))
         self.possible_agents = [f"agent_{i}" for i in range(world.n_agents)]
         self._index = {a: i for i, a in enumerate(self.possible_agents)}
         self.agents: list[str] = []
@@ -95,6 +101,11 @@ class SwarmWorld:
         """D of Eq. 13 to ``agent``'s nearest other agent in ``among``; None if alone."""
         index = self._index
         return self._physics.nearest_distance(index[agent], [index[a] for a in among])
+
+    def goal_distance(self, agent: str) -> float:
+        """``agent``'s distance to the goal along the free space (``swarm_rule: progress``
+        only; inf otherwise)."""
+        return float(self._physics.goal_distance(self._index[agent]))
 
     # --- ParallelEnv API --------------------------------------------------------------------
 

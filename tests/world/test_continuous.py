@@ -143,3 +143,29 @@ def test_shortest_route_goes_around_the_walls():
     assert env.shortest_steps() == [49, 48]
     maze_env = make_world(maze.world, maze.rewards)
     assert maze_env.shortest_length((1.0, 1.0)) > env.shortest_length((1.0, 1.0)) + 20
+
+
+MAZE = (((8.0, 9.0), (0.0, 28.0)), ((17.0, 18.0), (8.0, 36.0)), ((26.0, 27.0), (0.0, 28.0)))
+
+
+def test_goal_distance_follows_the_free_space_around_obstacles():
+    open_arena = _world([(1, 1), (2, 1)], swarm=True, swarm_rule="progress")
+    straight = math.hypot(34.0, 34.0)
+    assert straight <= open_arena.goal_distance("agent_0") <= straight * 1.001  # diagonal: exact
+    maze = _world([(1, 1), (2, 1)], obstacles=MAZE, swarm=True, swarm_rule="progress")
+    shortest = maze.shortest_steps()[0]
+    assert shortest * 0.98 <= maze.goal_distance("agent_0") <= shortest * 1.09
+    # inside the last corridor, beyond the third wall, the goal is near
+    assert maze.goal_distance("agent_0") > 3 * straight / 2
+    blocked = _world([(1, 1), (2, 1)], swarm=False)
+    assert blocked.goal_distance("agent_0") == math.inf  # no field without the progress rule
+
+
+def test_progress_rule_pays_the_swarm_term_only_when_nearer_than_ever():
+    env = _world([(1, 1), (3, 1)], swarm=True, swarm_rule="progress", r_swarm=0.5, r_a_swarm=-0.5)
+    towards = (1.0, 1.0)
+    _, rew, _, _, _ = env.step({"agent_0": towards, "agent_1": towards})
+    assert rew == {"agent_0": 0.5, "agent_1": 0.5}
+    away = (-1.0, -1.0)
+    _, rew, _, _, _ = env.step({"agent_0": away, "agent_1": away})
+    assert rew == {"agent_0": 0.0, "agent_1": 0.0}

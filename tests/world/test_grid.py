@@ -213,3 +213,19 @@ def test_new_cell_rule_pays_only_for_cells_not_visited_this_episode():
     env.reset()
     _, rew, _, _, _ = env.step({"agent_0": UP, "agent_1": UP})  # a new episode forgets
     assert rew == {"agent_0": 1.0, "agent_1": 1.0}
+
+
+def test_progress_rule_pays_only_on_steps_nearer_the_goal_than_ever():
+    env = _world([(1, 1), (3, 1)], swarm=True, swarm_rule="progress")  # D = 2: in band
+    assert env.goal_distance("agent_0") == 70.0
+    _, rew, _, _, _ = env.step({"agent_0": UP, "agent_1": UP})  # nearer, in band
+    assert rew == {"agent_0": 1.0, "agent_1": 1.0}
+    _, rew, _, _, _ = env.step({"agent_0": DOWN, "agent_1": DOWN})  # back: farther
+    assert rew == {"agent_0": 0.0, "agent_1": 0.0}
+    _, rew, _, _, _ = env.step({"agent_0": RIGHT, "agent_1": None})  # as near as before: nothing
+    assert rew == {"agent_0": 0.0, "agent_1": 0.0}
+    _, rew, _, _, _ = env.step({"agent_0": UP, "agent_1": UP})  # only agent_0 nearer; D = 1: out
+    assert rew == {"agent_0": -1.0, "agent_1": 0.0}
+    env.reset()
+    _, rew, _, _, _ = env.step({"agent_0": UP, "agent_1": UP})  # a new episode starts afresh
+    assert rew == {"agent_0": 1.0, "agent_1": 1.0}
