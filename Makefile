@@ -37,18 +37,20 @@ test: $(BUILT)
 	$(VENV)/bin/mypy
 	$(PY) -m pytest -q tests
 
-# Section 3.2 in full: the four presets, 10 runs x 2000 trials each (about 6 minutes on 2 cores),
-# then Fig. 15 (learning curves) and Fig. 13/14 (greedy routes) per arena into out/section32/.
+# Section 3.2 in full: the four presets, 20 runs x 2000 trials each (seeds 0-19; about 10 minutes
+# on 2 cores), Fig. 15 (learning curves) and Fig. 13/14 (greedy routes) per arena, and the tables
+# of docs/section32.md (report.md), all into out/section32/.
 S32 := out/section32
 section32: $(BUILT)
 	for s in paper-I-individual paper-I-swarm paper-II-individual paper-II-swarm; do \
-		$(VENV)/bin/swarm-nf train --scenario $$s --out $(S32)/$$s || exit 1; done
+		$(VENV)/bin/swarm-nf train --scenario $$s --runs 20 --out $(S32)/$$s || exit 1; done
 	$(VENV)/bin/swarm-nf compare $(S32)/paper-I-individual/results.json \
 		$(S32)/paper-I-swarm/results.json --out $(S32)/fig15_open.png \
 		--routes $(S32)/fig13_open_routes.png --title "Simulation I, open square (Fig. 15a)"
 	$(VENV)/bin/swarm-nf compare $(S32)/paper-II-individual/results.json \
 		$(S32)/paper-II-swarm/results.json --out $(S32)/fig15_maze.png \
 		--routes $(S32)/fig14_maze_routes.png --title "Simulation II, maze (Fig. 15b)"
+	cd research && ../$(PY) report32.py ../$(S32) > ../$(S32)/report.md && cat ../$(S32)/report.md
 
 bench: $(BUILT)
 	$(PY) benchmarks/bench_core.py

@@ -59,15 +59,19 @@ is what trapped Eq. 15 as printed at this gamma."""
 
 # --- Section 3.2: the continuous square and the maze ---------------------------------------
 
-TABLE_II = LearnerConfig(actions="combined", sigma=0.5, gamma=0.99, v_init=10.0)
-"""Table II's learner (its values are Table I's) with combined moves (Eq. 7-9) and three
-departures, each measured (docs/departures.md): sigma 0.5 arena units,
-not 0.1 (at 0.1 continuous positions grow ~200 membership functions per dimension; 0.5 gives
-about the paper's 105 in all); gamma 0.99, not 0.9 (routes of 49-85 steps: at 0.9 the goal is
-worth 100 * 0.9^85 = 0.013 from the maze's start); v_init 10, not 1 (Table II multiplies the
-crash reward by 10 against Table I; the critic's optimism is scaled with it, or the crash
-penalties, spread by the wide functions, value free space below a loop's 0 and the agents lock
-into two-step loops)."""
+TABLE_II = LearnerConfig(
+    actions="combined", sigma=0.5, gamma=0.99, v_init=100.0, coefficients="net",
+    crash_critic="skip", repeat_heat=1.0,
+)
+"""Table II's learner (its values are Table I's) with combined moves (Eq. 7-9) and the
+departures that make continuous learning work, each chosen by a screen (docs/departures.md,
+docs/section32.md): sigma 0.5 arena units, not 0.1 (about the paper's 105 membership functions);
+gamma 0.99, not 0.9 (the goal 85 steps away is worth 43, not 0.013); v_init = r_goal = 100, the
+critic's optimism above the crash scale; Eq. 8's coefficients from the net preference along each
+axis (``coefficients: net``), so that a move keeps its direction when every preference is
+negative; a crash teaches the actor, not the critic (``crash_critic: skip``), so the -10 does not
+spread through the membership functions to every state near a wall; and a state revisited within
+a trial explored at a rising temperature (``repeat_heat: 1``), so no two-step loop is frozen."""
 _STARTS_II = ((1.0, 1.0), (2.0, 1.0))
 _GOAL_II = (Rect(x=(35.0, 36.0), y=(35.0, 36.0)),)
 _OPEN = WorldConfig(space="continuous", starts=_STARTS_II, goals=_GOAL_II, max_steps=2000)
@@ -84,13 +88,15 @@ _MAZE = WorldConfig(
     obstacles=MAZE_OBSTACLES,
 )
 _II_INDIVIDUAL = RewardConfig(swarm=False, crash=-10.0, corner=-20.0)
-_II_SWARM = RewardConfig(
-    swarm=True, swarm_rule="transition", crash=-10.0, corner=-20.0, r_swarm=0.02,
-    r_a_swarm=-0.02, a_swarm_distance=True,
+_II_SWARM_OPEN = RewardConfig(
+    swarm=True, swarm_rule="new_cell", crash=-10.0, corner=-20.0, r_swarm=0.5, r_a_swarm=-0.5
 )
-"""Table II's rewards with a swarm term that lets the routes converge: the transition rule,
-+0.02 on the step into band and -0.02 * D (Table II's distance-proportional "-dis", scaled
-alike) on the step out of it (the discrete presets' rule when Section 3.2 was measured)."""
+"""Table II's rewards with the discrete presets' swarm rule: Eq. 15's +r_swarm in band,
+r_a-swarm out of it, only on a step into a unit square not visited in the trial
+(``swarm_rule: new_cell``), at +-0.5 (departure 17; the screen in docs/section32.md)."""
+_II_SWARM_MAZE = replace(_II_SWARM_OPEN, r_swarm=0.3, r_a_swarm=-0.3)
+"""As in the open square at +-0.3: from +-0.5 up the pair learns to collect new squares in the
+maze's first rooms instead of the goal (departure 17)."""
 
 
 def _build() -> dict[str, ScenarioConfig]:
@@ -167,12 +173,12 @@ def _build() -> dict[str, ScenarioConfig]:
         ScenarioConfig(
             name="paper-I-swarm",
             description=(
-                "Simulation I (ii): continuous square, swarm rewards +0.02 into band,"
-                " -0.02 * D out of it (swarm_rule: transition)."
+                "Simulation I (ii): continuous square, swarm rewards +-0.5 on steps into"
+                " new unit squares (swarm_rule: new_cell)."
             ),
             learner=TABLE_II,
             world=_OPEN,
-            rewards=_II_SWARM,
+            rewards=_II_SWARM_OPEN,
         ),
         ScenarioConfig(
             name="paper-II-individual",
@@ -184,12 +190,12 @@ def _build() -> dict[str, ScenarioConfig]:
         ScenarioConfig(
             name="paper-II-swarm",
             description=(
-                "Simulation II (ii): the maze, swarm rewards +0.02 into band,"
-                " -0.02 * D out of it (swarm_rule: transition)."
+                "Simulation II (ii): the maze, swarm rewards +-0.3 on steps into"
+                " new unit squares (swarm_rule: new_cell)."
             ),
             learner=TABLE_II,
             world=_MAZE,
-            rewards=_II_SWARM,
+            rewards=_II_SWARM_MAZE,
         ),
     ]
     return {s.name: s for s in presets}

@@ -33,11 +33,25 @@ class Case:
     seed: int = 0
 
 
+# The continuous presets as they were when these files were first written (Table II's learner with
+# v_init 10, Eq. 8 as printed, the crash in the critic; the transition swarm rule at +-0.02 * D).
+_CONTINUOUS_BEFORE = (
+    "learner.v_init=10", "learner.coefficients=positive", "learner.crash_critic=learn",
+    "learner.repeat_heat=0",
+)
+_SWARM_BEFORE = (
+    "rewards.swarm_rule=transition", "rewards.r_swarm=0.02", "rewards.r_a_swarm=-0.02",
+    "rewards.a_swarm_distance=true",
+)
+
 CASES = (
     Case("paper-a", "paper-a", 300),
     Case("paper-b-swarm", "paper-b-swarm", 300, ("world.max_steps=2000",)),
-    Case("paper-I-individual", "paper-I-individual", 100),
-    Case("paper-II-swarm", "paper-II-swarm", 100),
+    Case("paper-I-individual", "paper-I-individual", 100, _CONTINUOUS_BEFORE),
+    Case("paper-II-swarm", "paper-II-swarm", 100, _CONTINUOUS_BEFORE + _SWARM_BEFORE),
+    # The Section 3.2 presets as they are now, and the progress rule.
+    Case("paper-II-swarm-new-cell", "paper-II-swarm", 40),
+    Case("progress-rule", "paper-I-swarm", 40, ("rewards.swarm_rule=progress",), seed=6),
     # The variants the presets do not use, each on a short run.
     Case("neighbour-inputs", "paper-b-swarm", 20,
          ("world.max_steps=2000", "learner.inputs=position+neighbour"), seed=3),
@@ -45,7 +59,8 @@ CASES = (
          ("world.max_steps=2000", "learner.actor_normalization=weights",
           "learner.actor_bound=2.0"), seed=4),
     Case("continuous-pg-weights", "paper-II-individual", 30,
-         ("learner.actor_update=policy_gradient", "learner.actor_normalization=weights"), seed=5),
+         (*_CONTINUOUS_BEFORE, "learner.actor_update=policy_gradient",
+          "learner.actor_normalization=weights"), seed=5),
 )
 
 

@@ -1,0 +1,127 @@
+"""The Section 3.2 tables of docs/section32.md, from the final runs' results.json files.
+
+    python research/report32.py ROOT [--block 10]
+
+ROOT holds ``<preset>/results.json`` for the four presets (``make section32`` writes them, 20
+runs each: seeds 0-19). Prints, as markdown: the criteria per preset and block of ``--block``
+seeds (seeds 0-9 chose the settings, 10-19 are held out),
+the paper's claims (swarm against individual, permutation test over all runs, effect size as the
+difference of means and Cliff's delta) and the fuzzy nets' sizes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from criteria import RunFigures, converge_value, greedy_value, load, summary
+
+from swarm_nf_ros.stats import permutation_p
+
+PRESETS = ("paper-I-individual", "paper-I-swarm", "paper-II-individual", "paper-II-swarm")
+PAPER_NET = {"paper-I": "105 MFs / 2756 rules", "paper-II": "109 MFs / 2970 rules"}
+
+
+def cliffs_delta(a: Sequence[float], b: Sequence[float]) -> float:
+    """P(a > b) - P(a < b) over all pairs: -1 (every a below every b) to +1."""
+    gt = sum(x > y for x in a for y in b)
+    lt = sum(x < y for x in a for y in b)
+    return (gt - lt) / (len(a) * len(b))
+
+
+def _median(values: Sequence[float | None]) -> str:
+    known = [v for v in values if v is not None]
+    return "-" if not known else f"{statistics.median(known):g}"
+
+
+def _runs(root: Path, preset: str) -> tuple[int, list[RunFigures]]:
+    return load([root / preset / "results.json"])
+
+
+def criteria_table(root: Path, block: int) -> str:
+    lines = [
+        "| preset | seeds | trapped at the end | greedy <= 1.3 x shortest | greedy in-band (mean) "
+        "| greedy last arrival (median) | trials to converge (median) | capped trials |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for preset in PRESETS:
+        shortest, every = _runs(root, preset)
+        for b in range(0, len(every), block):
+            runs = every[b:b + block]
+            s = summary(shortest, runs)
+            band = "-" if s["in_band_mean"] is None else f"{s['in_band_mean']:.2f}"
+            lines.append(
+                f"| {preset} | {runs[0].seed}-{runs[-1].seed} | {s['trapped']} of {s['runs']} "
+                f"| {s['greedy_ok']} of {s['runs']} | {band} | {_median(s['greedy_last'])} "
+                f"| {_median(s['converge'])} | {s['capped']} |"
+            )
+    return "\n".join(lines)
+
+
+def claims_table(root: Path) -> str:
+    lines = [
+        "| claim | arena | individual (mean) | swarm (mean) | difference | Cliff's delta | p |"
+        " runs |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for arena, name in (("paper-I", "open square"), ("paper-II", "maze")):
+        _, ind = _runs(root, f"{arena}-individual")
+        _, swa = _runs(root, f"{arena}-swarm")
+        rows = [
+            ("greedy route (last arrival, steps)", greedy_value),
+            ("trials to converge", converge_value),
+            ("greedy in-band fraction", lambda r: r.greedy_in_band or 0.0),
+        ]
+        for claim, value in rows:
+            a = [value(r) for r in ind]
+            b = [value(r) for r in swa]
+            ma, mb = statistics.fmean(a), statistics.fmean(b)
+            lines.append(
+                f"| {claim} | {name} | {ma:.3g} | {mb:.3g} | {mb - ma:+.3g} "
+                f"| {cliffs_delta(b, a):+.2f} | {permutation_p(b, a):.3g} | {len(a)} + {len(b)} |"
+            )
+    return "\n".join(lines)
+
+
+def band_check(root: Path) -> str:
+    out = []
+    for arena in ("paper-I", "paper-II"):
+        _, ind = _runs(root, f"{arena}-individual")
+        _, swa = _runs(root, f"{arena}-swarm")
+        median = statistics.median(r.greedy_in_band or 0.0 for r in ind)
+        above = sum((r.greedy_in_band or 0.0) > median for r in swa)
+        out.append(f"- {arena}: {above} of {len(swa)} swarm runs above the individual runs' median"
+                   f" in-band fraction ({median:.2f})")
+    return "\n".join(out)
+
+
+def net_table(root: Path) -> str:
+    lines = ["| preset | membership functions per agent | rules per agent | paper |",
+             "|---|---|---|---|"]
+    for preset in PRESETS:
+        _, runs = _runs(root, preset)
+        mfs = [m for r in runs for m in r.mfs]
+        rules = [k for r in runs for k in r.rules]
+        lines.append(f"| {preset} | {min(mfs)}-{max(mfs)} (median {statistics.median(mfs):g}) "
+                     f"| {min(rules)}-{max(rules)} (median {statistics.median(rules):g}) "
+                     f"| {PAPER_NET[preset.rsplit('-', 1)[0]]} |")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("root", type=Path)
+    p.add_argument("--block", type=int, default=10, help="runs per block of seeds")
+    args = p.parse_args(argv)
+    print(criteria_table(args.root, args.block), end="\n\n")
+    print(claims_table(args.root), end="\n\n")
+    print(band_check(args.root), end="\n\n")
+    print(net_table(args.root))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
