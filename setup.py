@@ -57,6 +57,8 @@ setup(
     install_requires=[
         "numpy>=2.0", "pyyaml>=6", "matplotlib>=3.8", "tqdm>=4.66", "mcap>=1.2",
         "mcap-ros2-support>=0.5",
+        # swarm_nf_ros.env: the worlds as PettingZoo ParallelEnvs, with gymnasium's spaces.
+        "pettingzoo>=1.24", "gymnasium>=1.0",
     ],
     extras_require={
         "ros": ["ros-jazzy-rclpy[fastrtps]", "ros-jazzy-common-interfaces"],
