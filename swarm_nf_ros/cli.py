@@ -15,8 +15,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from swarm_nf_ros.config import ScenarioConfig
-from swarm_nf_ros.errors import SwarmNfError
+from swarm_nf_ros.config import BaselineConfig, ScenarioConfig
+from swarm_nf_ros.errors import ConfigError, SwarmNfError
 from swarm_nf_ros.results import read_results
 from swarm_nf_ros.scenarios import SCENARIOS, resolve
 
@@ -59,21 +59,47 @@ def _writable_dir(path: Path) -> None:
         raise SwarmNfError(f"{path}: output folder is not writable ({exc.strerror or exc})") from None
 
 
+def _baseline(args: argparse.Namespace) -> BaselineConfig | None:
+    """The tabular baseline ``--learner`` names, with ``--alpha``, ``--trace-decay`` and
+    ``--q-init``; None for the fuzzy actor-critic."""
+    given = {k: v for k, v in (("alpha", args.alpha), ("trace_decay", args.trace_decay),
+                               ("q_init", args.q_init)) if v is not None}
+    if args.learner == "fuzzy":
+        if given:
+            flag = "--" + next(iter(given)).replace("_", "-")
+            raise SwarmNfError(f"{flag}: only for --learner qlearning or sarsa")
+        return None
+    try:
+        return BaselineConfig(algorithm=args.learner, **given)
+    except ConfigError as exc:
+        raise ConfigError(f"--{exc}".replace("_", "-", 1)) from None
+
+
 def cmd_train(args: argparse.Namespace) -> int:
     from swarm_nf_ros.train import train
 
+    baseline = _baseline(args)
     scenario = _scenario(args, runs=args.runs)
+    if baseline is not None:
+        from swarm_nf_ros.baselines.runner import check_baseline
+
+        check_baseline(scenario, baseline)
     stamp = time.strftime("%Y%m%d-%H%M%S")
     out = Path(args.out) if args.out else Path("out") / f"{scenario.name}-{stamp}"
     if (out / "results.json").exists():
         raise SwarmNfError(f"{out / 'results.json'} exists already, not overwriting")
     _writable_dir(out)
     exp = scenario.experiment
+    learner = "fuzzy actor-critic" if baseline is None else (
+        f"{baseline.algorithm} (alpha {baseline.alpha}"
+        + (f", lambda {baseline.trace_decay}" if baseline.algorithm == "sarsa" else "")
+        + f", Q init {scenario.learner.v_init if baseline.q_init is None else baseline.q_init})")
     print(
         f"{scenario.name}: {exp.runs} run(s) x {exp.episodes} episodes, seed {exp.seed}, "
         f"{scenario.world.n_agents} agent(s), swarm rewards {'on' if scenario.rewards.swarm else 'off'}"
+        f", {learner}"
     )
-    results = train(scenario, out, args.workers, progress=not args.quiet)
+    results = train(scenario, out, args.workers, progress=not args.quiet, baseline=baseline)
     summary = results["summary"]
     print(f"wrote {out / 'results.json'} ({results['wall_s']:.1f} s)")
     if not args.no_plots:
@@ -296,6 +322,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, metavar="W", help="processes (default: all cores)")
     p.add_argument("--no-plots", action="store_true", help="write results.json only")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--learner", choices=["fuzzy", "qlearning", "sarsa"], default="fuzzy",
+                   help="the paper's fuzzy actor-critic (default), or a tabular baseline over "
+                   "the grid cells through the PettingZoo env: Q-learning or SARSA(lambda)")
+    p.add_argument("--alpha", type=float, metavar="A",
+                   help="baselines: learning rate (default: the screened value, docs/baselines.md)")
+    p.add_argument("--trace-decay", type=float, metavar="L", help="sarsa: lambda (default 0.9)")
+    p.add_argument("--q-init", type=float, metavar="Q",
+                   help="baselines: initial Q values (default: learner.v_init)")
     p.set_defaults(func=cmd_train)
 
     p = sub.add_parser(

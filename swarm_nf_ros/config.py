@@ -33,6 +33,7 @@ import yaml
 from swarm_nf_ros.errors import ConfigError
 
 __all__ = [
+    "BaselineConfig",
     "ExperimentConfig",
     "LearnerConfig",
     "Rect",
@@ -54,6 +55,7 @@ Coefficients = Literal["positive", "net"]
 CrashCritic = Literal["learn", "skip"]
 ActorUpdate = Literal["printed", "policy_gradient"]
 Inputs = Literal["position", "position+neighbour"]
+BaselineAlgorithm = Literal["qlearning", "sarsa"]
 Segment = tuple[tuple[float, float], tuple[float, float]]
 
 
@@ -425,6 +427,35 @@ class ExperimentConfig:
             )
         for e in self.route_episodes:
             _require(e >= 1, "route_episodes", "must hold episode numbers >= 1", e)
+
+
+@dataclass(frozen=True)
+class BaselineConfig:
+    """A tabular baseline over the grid cells (swarm_nf_ros.baselines). Exploration and
+    discount are the scenario's: Boltzmann at ``learner.temperature`` (Eq. 6's T) and
+    ``learner.gamma``; the defaults below are the screened values (docs/baselines.md)."""
+
+    algorithm: BaselineAlgorithm = "qlearning"
+    """``qlearning``: Watkins' one-step Q-learning; ``sarsa``: SARSA(lambda) with replacing
+    traces."""
+    alpha: float = 0.5
+    """The learning rate of the table's update."""
+    trace_decay: float = 0.9
+    """lambda of SARSA(lambda) (unused by Q-learning)."""
+    q_init: float | None = None
+    """Every Q(s, a) at the start; None takes ``learner.v_init``, the fuzzy critic's start."""
+
+    def __post_init__(self) -> None:
+        _require(
+            self.algorithm in get_args(BaselineAlgorithm), "algorithm",
+            f"must be one of {list(get_args(BaselineAlgorithm))}", self.algorithm,
+        )
+        _require(math.isfinite(self.alpha) and 0 < self.alpha <= 1, "alpha",
+                 "must be a number in (0, 1]", self.alpha)
+        _require(math.isfinite(self.trace_decay) and 0 <= self.trace_decay <= 1, "trace_decay",
+                 "must be a number in [0, 1]", self.trace_decay)
+        if self.q_init is not None:
+            _finite("q_init", self.q_init)
 
 
 @dataclass(frozen=True)

@@ -221,10 +221,11 @@ def write_figures(results: Results, out_dir: Path) -> list[Path]:
                 f"{name}, run 0 (seed {first['seed']}): greedy route after training",
             )
         )
-    paths.append(
-        plot_fuzzy_growth(
-            first["growth"], out_dir / "fuzzy_growth.png",
-            f"{name}, run 0: fuzzy net growth",
+    if any(first["growth"]):  # the tabular baselines have no fuzzy net
+        paths.append(
+            plot_fuzzy_growth(
+                first["growth"], out_dir / "fuzzy_growth.png",
+                f"{name}, run 0: fuzzy net growth",
+            )
         )
-    )
     return paths

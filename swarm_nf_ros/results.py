@@ -52,6 +52,8 @@ class RunRecord(TypedDict):
     routes: dict[str, list[Route]]
     """Per recorded episode (1-based, as a string), every agent's route."""
     wall_s: float
+    agent_steps: NotRequired[int]
+    """Travelling agents' steps summed over the training episodes (not the greedy one)."""
     pretrain: NotRequired[PretrainRecord]
 
 
@@ -77,6 +79,8 @@ class Summary(TypedDict):
     median_greedy_meet_step: float | None
     runs_greedy_never_met: int
     mean_greedy_in_band_after_meeting: float | None
+    agent_steps_per_s: NotRequired[float | None]
+    """The runs' training agent-steps over their wall time (each run in one process)."""
 
 
 class Results(TypedDict):
@@ -86,6 +90,10 @@ class Results(TypedDict):
     summary: Summary
     wall_s: float
     workers: int
+    learner: NotRequired[str]
+    """``fuzzy`` (the paper's learner), ``qlearning`` or ``sarsa`` (swarm_nf_ros.baselines)."""
+    baseline: NotRequired[dict[str, Any]]
+    """A baseline's :class:`swarm_nf_ros.config.BaselineConfig`."""
 
 
 def write_results(path: Path, results: Results) -> None:

@@ -10,6 +10,7 @@ from __future__ import annotations
 import concurrent.futures as cf
 import copy
 import dataclasses
+import functools
 import multiprocessing as mp
 import os
 import statistics
@@ -22,7 +23,7 @@ from typing import Any, TypeVar
 
 import numpy as np
 
-from swarm_nf_ros.config import ScenarioConfig, to_mapping
+from swarm_nf_ros.config import BaselineConfig, ScenarioConfig, to_mapping
 from swarm_nf_ros.core.actor_critic import FuzzyActorCritic
 from swarm_nf_ros.core.observation import input_size, observe
 from swarm_nf_ros.errors import ConfigError
@@ -75,6 +76,11 @@ class EpisodeResult:
     """Steps of travelling agents summed over agents, on steps with two or more travelling."""
     agent_in_band_steps: int = 0
     """Of those, the agent-steps after which that agent's nearest neighbour was in band."""
+
+    @property
+    def travelling_agent_steps(self) -> int:
+        """Every agent's steps until it arrived or the episode ended, summed."""
+        return sum(self.steps if a is None else a for a in self.arrivals)
 
     @property
     def in_band_fraction(self) -> float | None:
@@ -253,10 +259,11 @@ def train_run(
     routes: dict[str, Any] = {}
     growth: list[list[list[int]]] = [[] for _ in learners]
     in_band: list[float | None] = []
-    total_steps = 0
+    total_steps = agent_steps = 0
     for episode in range(1, exp.episodes + 1):
         ep = run_episode(env, learners, greedy=exp.greedy, record_route=episode in recorded)
         steps.append(ep.steps)
+        agent_steps += ep.travelling_agent_steps
         capped += ep.capped
         total_steps += ep.steps
         in_band.append(ep.in_band_fraction)
@@ -287,6 +294,7 @@ def train_run(
         growth=growth,
         routes=routes,
         wall_s=round(time.perf_counter() - t0, 3),
+        agent_steps=agent_steps,
     )
     if pretrained is not None:
         record["pretrain"] = pretrained
@@ -320,7 +328,15 @@ def summarize(scenario: ScenarioConfig, runs: Sequence[RunRecord]) -> Summary:
         median_greedy_meet_step=statistics.median(meets) if meets else None,
         runs_greedy_never_met=len(together) - len(meets),
         mean_greedy_in_band_after_meeting=_mean(after),
+        agent_steps_per_s=_rate([r.get("agent_steps") for r in runs], [r["wall_s"] for r in runs]),
     )
+
+
+def _rate(counts: Sequence[int | None], seconds: Sequence[float]) -> float | None:
+    """Sum of counts over sum of seconds; None unless every run has its count."""
+    if any(c is None for c in counts) or sum(seconds) <= 0:
+        return None
+    return round(sum(c for c in counts if c is not None) / sum(seconds), 1)
 
 
 def _given(values: Iterable[T | None]) -> list[T]:
@@ -369,8 +385,14 @@ def _count_episode(_steps: int) -> None:
         _counter.value += 1
 
 
-def _worker(scenario: ScenarioConfig, run_index: int, out_dir: Path | None) -> RunRecord:
-    return train_run(scenario, run_index, out_dir, _count_episode)
+RunFn = Callable[[ScenarioConfig, int, Path | None, ProgressFn | None], RunRecord]
+"""One run of a scenario: :func:`train_run`, or a baseline's."""
+
+
+def _worker(
+    run: RunFn, scenario: ScenarioConfig, run_index: int, out_dir: Path | None
+) -> RunRecord:
+    return run(scenario, run_index, out_dir, _count_episode)
 
 
 def _episodes_per_run(scenario: ScenarioConfig) -> int:
@@ -385,9 +407,17 @@ def train(
     out_dir: Path | None = None,
     workers: int | None = None,
     progress: bool = False,
+    baseline: BaselineConfig | None = None,
 ) -> Results:
     """All runs of ``scenario``; results.json's contents (written if ``out_dir`` is given).
-    ``progress``: a bar on a terminal, a line every few seconds elsewhere."""
+    ``progress``: a bar on a terminal, a line every few seconds elsewhere. ``baseline``: run
+    that tabular learner (:mod:`swarm_nf_ros.baselines`) instead of the fuzzy actor-critic."""
+    run: RunFn = train_run
+    if baseline is not None:
+        from swarm_nf_ros.baselines.runner import check_baseline, train_baseline_run
+
+        check_baseline(scenario, baseline)
+        run = functools.partial(train_baseline_run, baseline=baseline)
     exp = scenario.experiment
     workers = max(1, min(workers or os.cpu_count() or 1, exp.runs))
     total = exp.runs * _episodes_per_run(scenario)
@@ -400,7 +430,7 @@ def train(
                 if bar is not None:
                     bar.episode_done(steps)
 
-            runs = [train_run(scenario, r, out_dir, tick) for r in range(exp.runs)]
+            runs = [run(scenario, r, out_dir, tick) for r in range(exp.runs)]
         else:
             # forkserver, not fork: the caller may hold DDS threads (rclpy), which a fork copies
             # in whatever state they are in.
@@ -409,7 +439,7 @@ def train(
             with cf.ProcessPoolExecutor(
                 workers, ctx, _init_worker, (counter, os.getpid())
             ) as pool:
-                futures = [pool.submit(_worker, scenario, r, out_dir) for r in range(exp.runs)]
+                futures = [pool.submit(_worker, run, scenario, r, out_dir) for r in range(exp.runs)]
                 pending = set(futures)
                 done_before = 0
                 while pending:
@@ -429,7 +459,10 @@ def train(
         summary=summarize(scenario, runs),
         wall_s=round(time.perf_counter() - t0, 3),
         workers=workers,
+        learner="fuzzy" if baseline is None else baseline.algorithm,
     )
+    if baseline is not None:
+        results["baseline"] = to_mapping(baseline)
     if out_dir is not None:
         write_results(out_dir / "results.json", results)
     return results
