@@ -79,11 +79,11 @@ class SwarmParallelEnv(ParallelEnv):  # type: ignore[misc]  # pettingzoo ships n
         if learner.inputs == "position+neighbour":
             low += [-learner.neighbour_clip] * 2
             high += [learner.neighbour_clip] * 2
-        self._observation_spaces = {
+        self.observation_spaces = {
             a: spaces.Box(np.array(low), np.array(high), dtype=np.float64)
             for a in self.possible_agents
         }
-        self._action_spaces: dict[str, spaces.Space[Any]] = {
+        self.action_spaces: dict[str, spaces.Space[Any]] = {
             a: spaces.Discrete(5) if self._grid
             else spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float64)
             for a in self.possible_agents
@@ -92,10 +92,10 @@ class SwarmParallelEnv(ParallelEnv):  # type: ignore[misc]  # pettingzoo ships n
     # --- spaces -------------------------------------------------------------------------------
 
     def observation_space(self, agent: str) -> spaces.Box:
-        return self._observation_spaces[agent]
+        return self.observation_spaces[agent]
 
     def action_space(self, agent: str) -> spaces.Space[Any]:
-        return self._action_spaces[agent]
+        return self.action_spaces[agent]
 
     # --- the episode --------------------------------------------------------------------------
 

@@ -50,6 +50,8 @@ def test_grid_spaces_are_the_arena_cells_and_five_moves():
     assert isinstance(box, spaces.Box) and box.shape == (2,) and box.dtype == np.float64
     assert box.low.tolist() == [1.0, 1.0] and box.high.tolist() == [36.0, 36.0]
     assert env.action_space("agent_1") == spaces.Discrete(5)
+    assert env.observation_spaces["agent_0"] is box  # PettingZoo's dict attributes, the same objects
+    assert env.action_spaces["agent_1"] is env.action_space("agent_1")
     obs, infos = env.reset(seed=0)
     assert obs["agent_0"].tolist() == [1.0, 4.0] and obs["agent_1"].tolist() == [3.0, 1.0]
     assert all(box.contains(o) for o in obs.values()) and infos == {"agent_0": {}, "agent_1": {}}
