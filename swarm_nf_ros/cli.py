@@ -326,7 +326,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="the paper's fuzzy actor-critic (default), or a tabular baseline over "
                    "the grid cells through the PettingZoo env: Q-learning or SARSA(lambda)")
     p.add_argument("--alpha", type=float, metavar="A",
-                   help="baselines: learning rate (default: the screened value, docs/baselines.md)")
+                   help="baselines: learning rate (default 0.5; screened per preset: docs/baselines.md)")
     p.add_argument("--trace-decay", type=float, metavar="L", help="sarsa: lambda (default 0.9)")
     p.add_argument("--q-init", type=float, metavar="Q",
                    help="baselines: initial Q values (default: learner.v_init)")

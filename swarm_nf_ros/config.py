@@ -433,7 +433,8 @@ class ExperimentConfig:
 class BaselineConfig:
     """A tabular baseline over the grid cells (swarm_nf_ros.baselines). Exploration and
     discount are the scenario's: Boltzmann at ``learner.temperature`` (Eq. 6's T) and
-    ``learner.gamma``; the defaults below are the screened values (docs/baselines.md)."""
+    ``learner.gamma``. The screen of alpha and Q init per preset, and the values chosen, are in
+    docs/baselines.md."""
 
     algorithm: BaselineAlgorithm = "qlearning"
     """``qlearning``: Watkins' one-step Q-learning; ``sarsa``: SARSA(lambda) with replacing
