@@ -126,6 +126,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         bag_root=None if args.no_record else Path(args.bag_root),
         bag_name=args.bag_name or "",
         background_recorder=not args.foreground_recorder,
+        allow_foreign_publishers=args.allow_foreign_publishers,
     )
     code = launch(opts)
     if code == 0 and not args.no_eval:
@@ -319,6 +320,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="record at normal CPU priority (default, as processes: the recorder "
                    "runs in SCHED_IDLE once it has matched every topic, and the world waits "
                    "for it when it falls behind)")
+    p.add_argument("--allow-foreign-publishers", action="store_true",
+                   help="a node the publisher policy does not allow on a topic of the run is "
+                   "logged and counted in run.json instead of stopping the run "
+                   "(docs/security.md)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--no-eval", action="store_true",
                    help="skip the greedy evaluation of the saved learners after the run")

@@ -13,6 +13,7 @@ import argparse
 import sys
 import time
 from collections.abc import Sequence
+from functools import partial
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -25,8 +26,10 @@ from swarm_nf_ros.core.actor_critic import FuzzyActorCritic
 from swarm_nf_ros.core.observation import input_size, observe
 from swarm_nf_ros.ros import convert
 from swarm_nf_ros.ros.events import EventError, RunAborted, RunFinished
+from swarm_nf_ros.ros.guard import PublisherGuard, write_node_report
 from swarm_nf_ros.ros.pairing import Paired, StampPairing
 from swarm_nf_ros.ros.params import AgentSettings, read_agent_settings
+from swarm_nf_ros.ros.policy import Foreign, PublisherPolicy
 from swarm_nf_ros.ros.runtime import node_main
 from swarm_nf_ros.ros.topics import (
     EPISODE,
@@ -36,6 +39,7 @@ from swarm_nf_ros.ros.topics import (
     Status,
     agent_name,
     agent_namespace,
+    reward_topic,
 )
 from swarm_nf_ros.seeding import agent_rng
 
@@ -80,6 +84,15 @@ class AgentNode(Node):
         self._episode = 0
         self._pairing: StampPairing[tuple[float, ...]] = StampPairing()
         self._done_at: float | None = None
+        self.error: str | None = None
+        """Why this agent stopped before the end of the run (a foreign publisher), or None."""
+        policy = PublisherPolicy(s.scenario.world.n_agents)
+        self.guard = PublisherGuard(
+            self, policy, policy.agent_reads(index),
+            allow=s.guard.allow_foreign_publishers, on_foreign=self._on_foreign,
+        )
+        self._reward_topic = reward_topic(index)
+        self._poses_sub: Any = None
 
         self._action_pub = self.create_publisher(TwistStamped, "action", STEP_QOS)
         self._diag_pub = (
@@ -87,13 +100,16 @@ class AgentNode(Node):
             if s.diagnostics
             else None
         )
-        self.create_subscription(Vector3Stamped, "reward", self._on_reward, STEP_QOS)
+        self._reward_sub = self.create_subscription(
+            Vector3Stamped, "reward", self._on_reward, STEP_QOS)
         self._join_timer = None
         if s.recorder:
             self._join_timer = self.create_timer(0.01, self._join_poses)
         else:
             self._join_poses()
-        self.create_subscription(DiagnosticArray, EPISODE, self._on_event, EVENT_QOS)
+        self._event_sub = self.create_subscription(
+            DiagnosticArray, EPISODE, self._on_event, EVENT_QOS)
+        self.create_timer(0.02, self.guard.poll)
         self.get_logger().info(
             f"{s.scenario.name}: agent {index} of {s.scenario.world.n_agents}, seed {seed}, "
             f"learning {'on' if s.learning else 'off'}"
@@ -113,11 +129,34 @@ class AgentNode(Node):
                 return
             self._join_timer.cancel()
             self._join_timer = None
-        self.create_subscription(PoseArray, POSES, self._on_poses, STEP_QOS)
+        self._poses_sub = self.create_subscription(PoseArray, POSES, self._on_poses, STEP_QOS)
 
-    # --- messages in ------------------------------------------------------------------------
+    # --- messages in: each through the publisher guard ---------------------------------------
 
     def _on_poses(self, msg: PoseArray) -> None:
+        self.guard.admit(POSES, self._poses_sub.get_publisher_count(),
+                         partial(self._take_poses, msg))
+
+    def _on_reward(self, msg: Vector3Stamped) -> None:
+        self.guard.admit(self._reward_topic, self._reward_sub.get_publisher_count(),
+                         partial(self._take_reward, msg))
+
+    def _on_event(self, msg: DiagnosticArray) -> None:
+        self.guard.admit(EPISODE, self._event_sub.get_publisher_count(),
+                         partial(self._take_event, msg))
+
+    def _on_foreign(self, foreign: Foreign) -> None:
+        line = foreign.describe()
+        if self.guard.allow:
+            self.get_logger().warning(f"tolerated (allow_foreign_publishers): {line}")
+            return
+        self.error = f"{line}; stopped (--allow-foreign-publishers tolerates it)"
+        self.get_logger().error(self.error)
+        if not self.done.done():
+            self._save()
+            self.done.set_result("aborted")
+
+    def _take_poses(self, msg: PoseArray) -> None:
         ns = convert.stamp_ns(msg.header.stamp)
         poses = convert.poses_from_msg(msg)
         if self.index >= len(poses):
@@ -127,10 +166,10 @@ class AgentNode(Node):
         self._learn(self._pairing.add_pose(ns, observe(cfg.inputs, cfg.neighbour_clip, poses,
                                                        self.index)))
 
-    def _on_reward(self, msg: Vector3Stamped) -> None:
+    def _take_reward(self, msg: Vector3Stamped) -> None:
         self._learn(self._pairing.add_reward(*convert.reward_from_msg(msg)))
 
-    def _on_event(self, msg: DiagnosticArray) -> None:
+    def _take_event(self, msg: DiagnosticArray) -> None:
         try:
             _, event = convert.event_from_msg(msg)
         except EventError as exc:
@@ -176,9 +215,6 @@ class AgentNode(Node):
             )
         )
 
-    error: str | None = None
-    """An agent never fails a run by itself; the world reports lost agents."""
-
     def ready_to_exit(self) -> bool:
         """A moment after the end, so that DDS acknowledges what this reader received and the
         world need not wait for a reader that is gone."""
@@ -193,6 +229,7 @@ class AgentNode(Node):
     def _save(self) -> None:
         if self.settings.checkpoint:
             self.learner.save(self.settings.checkpoint)
+        write_node_report(self.settings.guard.report_file, list(self.guard.foreign), {})
 
 
 def main(argv: Sequence[str] | None = None, *, hard_exit: bool = False) -> int:

@@ -67,6 +67,8 @@ class LaunchOptions:
     bag_name: str = ""
     background_recorder: bool = True
     """As processes: the recorder runs in SCHED_IDLE once matched (its ``background``)."""
+    allow_foreign_publishers: bool = False
+    """A foreign publisher on a topic of the run is logged and counted instead of stopping it."""
 
 
 BUSY_CPU = 0.4
@@ -121,6 +123,30 @@ def _probe_domain(domain_id: int, wait_s: float) -> bool:
         rclpy.try_shutdown(context=context)
 
 
+def other_world(domain_id: int, wait_s: float = 0.6) -> str | None:
+    """A node named ``world`` already on ``domain_id`` (seen from this machine), by its fully
+    qualified name; None if none shows within ``wait_s``."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.node import Node
+
+    context = Context()
+    rclpy.init(context=context, domain_id=domain_id)
+    try:
+        node = Node("swarm_nf_domain_probe", context=context)
+        deadline = time.monotonic() + wait_s
+        while time.monotonic() < deadline:
+            time.sleep(0.05)  # discovery runs in rmw's own threads; nothing to spin here
+            for name, namespace in node.get_node_names_and_namespaces():
+                if name == "world":
+                    node.destroy_node()
+                    return f"{namespace.rstrip('/')}/{name}"
+        node.destroy_node()
+        return None
+    finally:
+        rclpy.try_shutdown(context=context)
+
+
 def pick_free_domain(rng: random.Random | None = None, wait_s: float = 0.3) -> int:
     """A domain id in 1..100 on which no node is seen."""
     rng = rng or random.Random()
@@ -139,7 +165,14 @@ def _shared_params(opts: LaunchOptions) -> dict[str, Any]:
         params["scenario"] = opts.scenario_name or opts.scenario.name
     if opts.overrides:
         params["overrides"] = list(opts.overrides)
+    if opts.allow_foreign_publishers:
+        params["allow_foreign_publishers"] = True
     return params
+
+
+def _report_file(opts: LaunchOptions, node: str) -> str:
+    """Where node ``node`` reports what its publisher guard saw (gathered into run.json)."""
+    return str((opts.out_dir / "logs" / f"{node}.guard.json").resolve())
 
 
 def _recorder_params(opts: LaunchOptions) -> dict[str, Any]:
@@ -155,9 +188,11 @@ def _write_params_file(opts: LaunchOptions, path: Path) -> None:
         shared["recorder"] = True  # the world and the agents wait for it
         doc["/recorder"] = {"ros__parameters": {
             **_recorder_params(opts), "background": opts.background_recorder}}
+    world.setdefault("report_file", _report_file(opts, "world"))
     doc["/world"] = {"ros__parameters": world}
     for i in range(opts.scenario.world.n_agents):
-        agent = {"checkpoint": str((opts.out_dir / "learners" / f"agent_{i}.npz").resolve())}
+        agent = {"checkpoint": str((opts.out_dir / "learners" / f"agent_{i}.npz").resolve()),
+                 "report_file": _report_file(opts, f"agent_{i}")}
         agent.update(opts.agent_params)
         doc[f"/agent_{i}/agent_{i}"] = {"ros__parameters": agent}
     doc = {k: v for k, v in doc.items() if v["ros__parameters"]}
@@ -337,16 +372,18 @@ def _launch_in_process(opts: LaunchOptions, domain_id: int, stop: _StopRequest) 
 
     agent_params = {
         i: as_params({"checkpoint": str(opts.out_dir / "learners" / f"agent_{i}.npz"),
-                      **opts.agent_params})
+                      "report_file": _report_file(opts, f"agent_{i}"), **opts.agent_params})
         for i in range(opts.scenario.world.n_agents)
     }
+    (opts.out_dir / "logs").mkdir(parents=True, exist_ok=True)
     t0 = time.monotonic()
     shared = _shared_params(opts)
     if opts.bag_root is not None:
         shared["recorder"] = True  # the world and the agents wait for it
     run = run_in_process(
         as_params(shared), domain_id=domain_id,
-        agent_params=agent_params, world_params=as_params(dict(opts.world_params)),
+        agent_params=agent_params,
+        world_params=as_params({"report_file": _report_file(opts, "world"), **opts.world_params}),
         recorder_params=None if opts.bag_root is None else as_params(
             {**_recorder_params(opts), "writer_process": True}),
     )
@@ -363,7 +400,7 @@ def _launch_in_process(opts: LaunchOptions, domain_id: int, stop: _StopRequest) 
         monitor.close()
         run.close()
     codes = {"world": 1 if run.world.error else 0,
-             **{f"agent_{a.index}": 0 for a in run.agents}}
+             **{f"agent_{a.index}": 1 if a.error else 0 for a in run.agents}}
     if run.recorder is not None:
         codes["recorder"] = 1 if run.recorder.error else 0
     return _report(opts, monitor.log, codes, domain_id, t0, stop.requested)
@@ -389,17 +426,43 @@ class RunReport:
     exit: Mapping[str, int | None]
     """Each node's exit status (negative: killed by that signal; None: never ended)."""
     bag: str | None
+    foreign_publishers: tuple[str, ...] = ()
+    """Every foreign publisher a node saw (with ``--allow-foreign-publishers`` the run went on)."""
+    refused: Mapping[str, Mapping[str, int]] = field(default_factory=dict)
+    """Per node, the messages it refused per topic (content checks at the boundary)."""
 
     def as_json(self) -> dict[str, Any]:
         episodes = [{"episode": r.episode, "steps": r.steps, "capped": r.capped,
                      "timeouts": r.timeouts} for r in self.episodes]
         return {**{f.name: getattr(self, f.name) for f in dataclasses.fields(self)},
-                "episodes": episodes, "exit": dict(self.exit)}
+                "episodes": episodes, "exit": dict(self.exit),
+                "foreign_publishers": list(self.foreign_publishers),
+                "refused": {k: dict(v) for k, v in self.refused.items()}}
 
 
 def write_run_report(path: Path, report: RunReport) -> None:
     """Write ``run.json``."""
     path.write_text(json.dumps(report.as_json(), indent=1))
+
+
+def _guard_reports(
+    opts: LaunchOptions, nodes: Mapping[str, int | None]
+) -> tuple[tuple[str, ...], dict[str, dict[str, int]]]:
+    """What every node's publisher guard reported (``logs/<node>.guard.json``): the foreign
+    publishers, each once, and the refused messages per node and topic."""
+    foreign: dict[str, None] = {}
+    refused: dict[str, dict[str, int]] = {}
+    for node in nodes:
+        try:
+            data = json.loads(Path(_report_file(opts, node)).read_text())
+        except (OSError, ValueError):
+            continue
+        for line in data.get("foreign_publishers", []):
+            foreign[str(line)] = None
+        counts = {str(k): int(v) for k, v in data.get("refused", {}).items() if v}
+        if counts:
+            refused[node] = counts
+    return tuple(foreign), refused
 
 
 def _report(
@@ -411,6 +474,7 @@ def _report(
     interrupted: bool,
 ) -> int:
     wall_s = round(time.monotonic() - t0, 3)
+    foreign, refused = _guard_reports(opts, codes)
     final = log.final
     report = RunReport(
         scenario=opts.scenario.name,
@@ -424,12 +488,17 @@ def _report(
         steps_per_s=log.steps_per_s(),
         exit=dict(codes),
         bag=None if opts.bag_root is None else str(opts.bag_root / opts.bag_name),
+        foreign_publishers=foreign,
+        refused=refused,
     )
     write_run_report(opts.out_dir / "run.json", report)
     failed = {n: c for n, c in codes.items() if c != 0}
     steps = [r.steps for r in report.episodes]
     print(f"{len(steps)} episode(s) in {wall_s:.1f} s; last steps: {steps[-5:]}")
     print(f"wrote {opts.out_dir / 'run.json'}" + (f"; bag {report.bag}" if report.bag else ""))
+    if foreign and opts.allow_foreign_publishers:
+        print(f"tolerated {len(foreign)} foreign publisher(s) (--allow-foreign-publishers): "
+              f"{foreign[0]}" + (" ..." if len(foreign) > 1 else ""))
     if interrupted:
         print("ERROR: interrupted; every node was stopped", file=sys.stderr)
         return 130
@@ -458,6 +527,11 @@ def launch(opts: LaunchOptions) -> int:
                 f"ROS_DOMAIN_ID: {domain_id} is out of range (0-{MAX_DOMAIN_ID}: DDS derives its "
                 "ports from it)"
             )
+        world = other_world(domain_id)
+        if world is not None:
+            raise SwarmNfError(
+                f"ROS_DOMAIN_ID={domain_id}: another run's world ({world}) is already on this "
+                "domain; give this run another ROS_DOMAIN_ID")
     else:
         domain_id = pick_free_domain()
     env["ROS_DOMAIN_ID"] = str(domain_id)

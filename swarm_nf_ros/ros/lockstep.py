@@ -311,6 +311,13 @@ class Lockstep:
             self._step(now, out)
         return out
 
+    def abort(self, error: str) -> list[Output]:
+        """Stop the run now with ``error`` (a foreign publisher, say); nothing once it is over."""
+        out: list[Output] = []
+        if self.phase is not Phase.DONE:
+            self._abort(error, out)
+        return out
+
     # --- stepping -------------------------------------------------------------------------------
 
     def _start_episode(self, now: float, out: list[Output]) -> None:

@@ -20,6 +20,7 @@ from swarm_nf_ros.scenarios import resolve
 
 __all__ = [
     "AgentSettings",
+    "GuardSettings",
     "RecorderSettings",
     "WorldSettings",
     "read_agent_settings",
@@ -34,6 +35,13 @@ _SCENARIO_PARAMS: dict[str, tuple[Any, str]] = {
     "overrides": (Parameter.Type.STRING_ARRAY, "section.key=value overrides, as `train --set`"),
     "episodes": (0, "episodes to run; 0 takes the scenario's experiment.episodes"),
     "seed": (-1, "run seed; -1 takes the scenario's experiment.seed"),
+}
+_GUARD_PARAMS: dict[str, tuple[Any, str]] = {
+    "allow_foreign_publishers": (False, "a publisher the publisher policy does not allow on a "
+                                 "topic this node reads is logged and counted instead of "
+                                 "stopping the run (docs/security.md)"),
+    "report_file": ("", "at the end, write the foreign publishers seen and the messages "
+                    "refused per topic here (JSON); empty: nowhere"),
 }
 _WORLD_PARAMS: dict[str, tuple[Any, str]] = {
     "mode": ("lockstep", "lockstep: step when every action for the step is in; realtime: rate_hz"),
@@ -69,10 +77,19 @@ _RECORDER_PARAMS: dict[str, tuple[Any, str]] = {
 
 
 @dataclass(frozen=True)
+class GuardSettings:
+    """What a node does about foreign publishers and where it reports them."""
+
+    allow_foreign_publishers: bool = False
+    report_file: str = ""
+
+
+@dataclass(frozen=True)
 class WorldSettings:
     scenario: ScenarioConfig
     lockstep: LockstepConfig
     """How the world steps (mode, timeouts, the recorder window)."""
+    guard: GuardSettings = GuardSettings()
 
 
 @dataclass(frozen=True)
@@ -84,6 +101,7 @@ class RecorderSettings:
     """Empty: ``<scenario>-<time>``."""
     background: bool
     writer_process: bool
+    guard: GuardSettings = GuardSettings()
 
 
 @dataclass(frozen=True)
@@ -96,6 +114,7 @@ class AgentSettings:
     resume_from: str
     diagnostics: bool
     recorder: bool
+    guard: GuardSettings = GuardSettings()
 
 
 def _declare(node: Node, params: dict[str, tuple[Any, str]]) -> dict[str, Any]:
@@ -131,13 +150,17 @@ def _scenario(values: dict[str, Any]) -> ScenarioConfig:
     )
 
 
+def _guard(values: dict[str, Any]) -> GuardSettings:
+    return GuardSettings(values["allow_foreign_publishers"], values["report_file"])
+
+
 def _positive(name: str, value: float) -> None:
     if not (math.isfinite(value) and value > 0):
         raise ConfigError(f"parameter {name}: must be a number > 0, got {value!r}")
 
 
 def read_world_settings(node: Node) -> WorldSettings:
-    values = _declare(node, {**_SCENARIO_PARAMS, **_WORLD_PARAMS})
+    values = _declare(node, {**_SCENARIO_PARAMS, **_GUARD_PARAMS, **_WORLD_PARAMS})
     scenario = _scenario(values)
     _positive("step_period", values["step_period"])
     try:
@@ -154,23 +177,24 @@ def read_world_settings(node: Node) -> WorldSettings:
         )
     except ConfigError as exc:  # its fields are named as the parameters are
         raise ConfigError(f"parameter {exc}") from None
-    return WorldSettings(scenario=scenario, lockstep=lockstep)
+    return WorldSettings(scenario=scenario, lockstep=lockstep, guard=_guard(values))
 
 
 def read_recorder_settings(node: Node) -> RecorderSettings:
-    values = _declare(node, {**_SCENARIO_PARAMS, **_RECORDER_PARAMS})
+    values = _declare(node, {**_SCENARIO_PARAMS, **_GUARD_PARAMS, **_RECORDER_PARAMS})
     return RecorderSettings(
         scenario=_scenario(values),
         bag_root=values["bag_root"],
         bag_name=values["bag_name"],
         background=values["background"],
         writer_process=values["writer_process"],
+        guard=_guard(values),
     )
 
 
 def read_agent_settings(node: Node, index: int) -> AgentSettings:
     """``index`` names the node (agent_<i>), so it is given before any parameter is read."""
-    values = _declare(node, {**_SCENARIO_PARAMS, **_AGENT_PARAMS})
+    values = _declare(node, {**_SCENARIO_PARAMS, **_GUARD_PARAMS, **_AGENT_PARAMS})
     scenario = _scenario(values)
     n = scenario.world.n_agents
     if not 0 <= index < n:
@@ -188,4 +212,5 @@ def read_agent_settings(node: Node, index: int) -> AgentSettings:
         resume_from=values["resume_from"],
         diagnostics=values["diagnostics"],
         recorder=values["recorder"],
+        guard=_guard(values),
     )

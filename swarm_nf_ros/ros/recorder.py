@@ -56,7 +56,9 @@ from swarm_nf_ros.bag.writer import BagSink, BagWriter, QosSpec
 from swarm_nf_ros.bag.writer_process import BagWriterProcess
 from swarm_nf_ros.ros import convert
 from swarm_nf_ros.ros.events import EventError, RunAborted, RunFinished
+from swarm_nf_ros.ros.guard import PublisherGuard
 from swarm_nf_ros.ros.params import RecorderSettings, read_recorder_settings
+from swarm_nf_ros.ros.policy import FOREIGN_PUBLISHERS_KEY, Foreign, PublisherPolicy
 from swarm_nf_ros.ros.runtime import node_main
 from swarm_nf_ros.ros.topics import (
     CLOCK,
@@ -180,6 +182,11 @@ class RecorderNode(Node):
         self.error: str | None = None
         self._ended_at: float | None = None
         self._last_message_at = time.monotonic()
+        # The recorder keeps every message (DDS does not say who sent one) but names every
+        # publisher the policy does not allow, in the log and in the bag's metadata.
+        policy = PublisherPolicy(n)
+        self.guard = PublisherGuard(self, policy, [t for t, _, _ in system_topics(n)],
+                                    allow=True, on_foreign=self._on_foreign)
         self._join_timer = self.create_timer(0.01, self._join_poses)
         self.create_timer(DRAIN_PERIOD_S, self._drain)
         self.create_timer(0.05, self._check_end)
@@ -261,7 +268,12 @@ class RecorderNode(Node):
         if isinstance(event, (RunFinished, RunAborted)) and self._ended_at is None:
             self._ended_at = time.monotonic()
 
+    def _on_foreign(self, foreign: Foreign) -> None:
+        self.get_logger().warning(f"recording a topic with a foreign publisher: "
+                                  f"{foreign.describe()}")
+
     def _check_end(self) -> None:
+        self.guard.poll()
         # Once nothing has come for a moment after the last event: the messages of the last
         # steps may still be on their way, or waiting for a recorder that fell behind.
         if self._ended_at is None:
@@ -281,6 +293,8 @@ class RecorderNode(Node):
                 self.error = (f"{sum(self.lost.values())} message(s) lost "
                               f"({', '.join(f'{t}: {n}' for t, n in self.lost.items())}); "
                               "the bag holds the rest")
+            if self.guard.foreign:
+                self.writer.set_custom(FOREIGN_PUBLISHERS_KEY, json.dumps(list(self.guard.foreign)))
             self.writer.close()
             self.get_logger().info(f"closed {self.writer.folder}")
             self.done.set_result(None)

@@ -25,7 +25,8 @@ from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 
 from swarm_nf_ros.ros import convert
-from swarm_nf_ros.ros.events import EpisodeRecord
+from swarm_nf_ros.ros.events import EpisodeRecord, EpisodeStarted
+from swarm_nf_ros.ros.guard import PublisherGuard, write_node_report
 from swarm_nf_ros.ros.lockstep import (
     Done,
     Lockstep,
@@ -37,6 +38,7 @@ from swarm_nf_ros.ros.lockstep import (
     SendState,
 )
 from swarm_nf_ros.ros.params import WorldSettings, read_world_settings
+from swarm_nf_ros.ros.policy import Foreign, PublisherPolicy
 from swarm_nf_ros.ros.runtime import node_main
 from swarm_nf_ros.ros.topics import (
     CLOCK,
@@ -94,12 +96,23 @@ class WorldNode(Node):
             self.create_publisher(Vector3Stamped, reward_topic(i), STEP_QOS)
             for i in range(self.n_agents)
         ]
-        for i in range(self.n_agents):
+        # Every topic of the run is checked against the publisher policy: the world stops the
+        # run. Its own inputs (the actions, the progress) are also checked per message.
+        policy = PublisherPolicy(self.n_agents)
+        self.guard = PublisherGuard(
+            self, policy, policy.topics(), allow=self.settings.guard.allow_foreign_publishers,
+            on_foreign=self._on_foreign,
+        )
+        self._action_subs = [
             self.create_subscription(
                 TwistStamped, action_topic(i), partial(self._on_action, i), STEP_QOS
             )
-        if self.lockstep.gated:
+            for i in range(self.n_agents)
+        ]
+        self._progress_sub = (
             self.create_subscription(Clock, RECORDER_PROGRESS, self._on_progress, PROGRESS_QOS)
+            if self.lockstep.gated else None
+        )
         self.create_timer(_TICK_S, self._tick)
         if cfg.mode == "realtime":
             self.create_timer(1.0 / cfg.rate_hz, self._realtime_step)
@@ -158,18 +171,40 @@ class WorldNode(Node):
         return bool(self._event_pub.wait_for_all_acked(Duration(nanoseconds=20_000_000)))
 
     def on_shutdown(self) -> None:
-        """Ctrl-C or SIGTERM: nothing to save; the episode events already went out."""
+        """Ctrl-C or SIGTERM: the episode events already went out; the report file."""
+        self._write_report()
+
+    def _write_report(self) -> None:
+        write_node_report(self.settings.guard.report_file, list(self.guard.foreign), {})
+
+    def _on_foreign(self, foreign: Foreign) -> None:
+        line = foreign.describe()
+        if self.guard.allow:
+            self.get_logger().warning(f"tolerated (allow_foreign_publishers): {line}")
+        else:
+            self._apply(self.lockstep.abort(
+                f"{line}; stopped (--allow-foreign-publishers tolerates it)"))
 
     # --- messages and timers in -------------------------------------------------------------
 
     def _tick(self) -> None:
         lockstep, now = self.lockstep, time.monotonic()
         if lockstep.phase is Phase.WAITING:
-            self._apply(lockstep.check_start(now, self.missing_agents()))
+            self.guard.poll()
+            missing = self.missing_agents()
+            if not missing and not self.guard.check_all(now):
+                missing = ["publishers the ROS graph has not named yet"]
+            if lockstep.phase is Phase.WAITING:
+                self._apply(lockstep.check_start(now, missing))
         else:
+            self.guard.poll()
             self._apply(lockstep.tick(now))
 
     def _on_action(self, index: int, msg: TwistStamped) -> None:
+        self.guard.admit(action_topic(index), self._action_subs[index].get_publisher_count(),
+                         partial(self._take_action, index, msg))
+
+    def _take_action(self, index: int, msg: TwistStamped) -> None:
         try:
             ns, action = convert.action_from_msg(msg, self._continuous)
         except ValueError as exc:
@@ -179,6 +214,11 @@ class WorldNode(Node):
         self._apply(self.lockstep.on_action(time.monotonic(), index, ns, action))
 
     def _on_progress(self, msg: Clock) -> None:
+        assert self._progress_sub is not None
+        self.guard.admit(RECORDER_PROGRESS, self._progress_sub.get_publisher_count(),
+                         partial(self._take_progress, msg))
+
+    def _take_progress(self, msg: Clock) -> None:
         self._apply(self.lockstep.on_progress(time.monotonic(), convert.clock_from_msg(msg)))
 
     def _realtime_step(self) -> None:
@@ -187,6 +227,7 @@ class WorldNode(Node):
     # --- what the state machine asks for -----------------------------------------------------
 
     def _apply(self, outputs: list[Output]) -> None:
+        started = False
         for out in outputs:
             if type(out) is SendReward:
                 self._reward_pubs[out.index].publish(
@@ -196,10 +237,14 @@ class WorldNode(Node):
                 self._clock_pub.publish(convert.clock_msg(out.ns))  # last: no agent waits for it
             elif type(out) is SendEvent:
                 self._event_pub.publish(convert.event_msg(out.ns, out.event))
+                started = started or type(out.event) is EpisodeStarted
             elif type(out) is Log:
                 self._log(out.level, out.text, out.throttle_s)
             elif type(out) is Done and not self.done.done():
+                self._write_report()
                 self.done.set_result(out.error)
+        if started:
+            self.guard.check_all()  # at every episode
 
     def _log(self, level: str, text: str, throttle_s: float) -> None:
         logger = self.get_logger()
