@@ -176,6 +176,12 @@ class FuzzyActorCritic(_ActorCritic):
                         f"{path}: saved with {name}={getattr(saved, name)!r}, "
                         f"asked for {getattr(config, name)!r}"
                     )
+        for name, array in arrays.items():
+            if name != "meta" and array.dtype.kind == "f" and not np.isfinite(array).all():
+                bad = int(array.size - np.isfinite(array).sum())
+                raise CheckpointError(
+                    f"{path}: {bad} of {array.size} values of {name} are not finite (NaN or "
+                    "infinite): not a learner to go on from")
         try:
             n_inputs = int(meta["n_inputs"])
             if rng is None:

@@ -39,6 +39,7 @@ from swarm_nf_ros.ros.topics import (
     Status,
     agent_name,
     agent_namespace,
+    input_qos,
     reward_topic,
 )
 from swarm_nf_ros.seeding import agent_rng
@@ -46,6 +47,8 @@ from swarm_nf_ros.seeding import agent_rng
 __all__ = ["AgentNode", "main"]
 
 _ACK_GRACE_S = 0.3
+_QUIET_S = 1.0
+"""After a ``finished`` before this agent's last episode: how long nothing more must come."""
 
 
 class AgentNode(Node):
@@ -82,8 +85,16 @@ class AgentNode(Node):
         """Completes when the world announces the end of the run (result: the event kind)."""
         self.episodes_done = 0
         self._episode = 0
-        self._pairing: StampPairing[tuple[float, ...]] = StampPairing()
+        # Bounded above what the world can send an agent in one episode (world.max_steps
+        # steps): see swarm_nf_ros.ros.pairing.
+        cap = s.scenario.world.max_steps + 2
+        self._pairing: StampPairing[tuple[float, ...]] = StampPairing(
+            max_unpaired=cap + 8, horizon=cap, period_ns=s.step_period_ns)
         self._done_at: float | None = None
+        self._finished_at: float | None = None
+        self._last_heard = time.monotonic()
+        self.refused: dict[str, int] = {}
+        """Messages refused at the boundary, per topic (never learned from)."""
         self.error: str | None = None
         """Why this agent stopped before the end of the run (a foreign publisher), or None."""
         policy = PublisherPolicy(s.scenario.world.n_agents)
@@ -101,15 +112,15 @@ class AgentNode(Node):
             else None
         )
         self._reward_sub = self.create_subscription(
-            Vector3Stamped, "reward", self._on_reward, STEP_QOS)
+            Vector3Stamped, "reward", self._on_reward, input_qos(STEP_QOS))
         self._join_timer = None
         if s.recorder:
             self._join_timer = self.create_timer(0.01, self._join_poses)
         else:
             self._join_poses()
         self._event_sub = self.create_subscription(
-            DiagnosticArray, EPISODE, self._on_event, EVENT_QOS)
-        self.create_timer(0.02, self.guard.poll)
+            DiagnosticArray, EPISODE, self._on_event, input_qos(EVENT_QOS))
+        self.create_timer(0.02, self._poll)
         self.get_logger().info(
             f"{s.scenario.name}: agent {index} of {s.scenario.world.n_agents}, seed {seed}, "
             f"learning {'on' if s.learning else 'off'}"
@@ -129,7 +140,8 @@ class AgentNode(Node):
                 return
             self._join_timer.cancel()
             self._join_timer = None
-        self._poses_sub = self.create_subscription(PoseArray, POSES, self._on_poses, STEP_QOS)
+        self._poses_sub = self.create_subscription(
+            PoseArray, POSES, self._on_poses, input_qos(STEP_QOS))
 
     # --- messages in: each through the publisher guard ---------------------------------------
 
@@ -153,31 +165,80 @@ class AgentNode(Node):
         self.error = f"{line}; stopped (--allow-foreign-publishers tolerates it)"
         self.get_logger().error(self.error)
         if not self.done.done():
-            self._save()
-            self.done.set_result("aborted")
+            self._end("aborted")
+
+    def _poll(self) -> None:
+        self.guard.poll()
+        self._check_finished()
+
+    def _refuse(self, topic: str, why: str) -> None:
+        """A message that cannot be the world's: counted, logged (throttled), not learned from."""
+        self.refused[topic] = self.refused.get(topic, 0) + 1
+        self.get_logger().warning(f"refused {self.refused[topic]} message(s) on {topic}: {why}",
+                                  throttle_duration_sec=5.0)
+
+    def _count_pairing_refusals(self, topic: str, before: int, after: int) -> None:
+        if after > before:
+            self._refuse(topic, "stale, duplicate or too far ahead of the current step")
 
     def _take_poses(self, msg: PoseArray) -> None:
-        ns = convert.stamp_ns(msg.header.stamp)
-        poses = convert.poses_from_msg(msg)
-        if self.index >= len(poses):
-            self.get_logger().error(f"poses at {ns} ns hold {len(poses)} agents, I am {self.index}")
+        self._last_heard = time.monotonic()
+        world = self.settings.scenario.world
+        try:
+            poses = convert.checked_poses(msg, world.n_agents, world.width, world.height)
+        except convert.MessageError as exc:
+            self._refuse(POSES, str(exc))
             return
         cfg = self.learner.config
-        self._learn(self._pairing.add_pose(ns, observe(cfg.inputs, cfg.neighbour_clip, poses,
-                                                       self.index)))
+        pairing = self._pairing
+        before = pairing.refused_poses
+        steps = pairing.add_pose(convert.stamp_ns(msg.header.stamp),
+                                 observe(cfg.inputs, cfg.neighbour_clip, poses, self.index))
+        self._count_pairing_refusals(POSES, before, pairing.refused_poses)
+        self._learn(steps)
 
     def _take_reward(self, msg: Vector3Stamped) -> None:
-        self._learn(self._pairing.add_reward(*convert.reward_from_msg(msg)))
+        self._last_heard = time.monotonic()
+        try:
+            reward = convert.checked_reward(msg)
+        except convert.MessageError as exc:
+            self._refuse(self._reward_topic, str(exc))
+            return
+        pairing = self._pairing
+        before = pairing.refused_rewards
+        steps = pairing.add_reward(*reward)
+        self._count_pairing_refusals(self._reward_topic, before, pairing.refused_rewards)
+        self._learn(steps)
 
     def _take_event(self, msg: DiagnosticArray) -> None:
         try:
             _, event = convert.event_from_msg(msg)
         except EventError as exc:
-            self.get_logger().warning(f"ignored episode event: {exc}", throttle_duration_sec=5.0)
+            self._refuse(EPISODE, str(exc))
             return
-        if isinstance(event, (RunFinished, RunAborted)) and not self.done.done():
-            self._save()
-            self.done.set_result(event.kind.value)
+        if isinstance(event, RunFinished):
+            # Believed once this agent has done every episode of the run; otherwise only once
+            # nothing more comes (a finished that is not the world's changes nothing while the
+            # run goes on).
+            if event.episodes != self.settings.scenario.experiment.episodes:
+                self._refuse(EPISODE, f"finished after {event.episodes} episodes, not "
+                             f"{self.settings.scenario.experiment.episodes}")
+            self._finished_at = time.monotonic()
+            self._check_finished()
+        elif isinstance(event, RunAborted) and not self.done.done():
+            self._end(event.kind.value)
+
+    def _check_finished(self) -> None:
+        if self._finished_at is None or self.done.done():
+            return
+        if self.episodes_done >= self.settings.scenario.experiment.episodes or (
+            time.monotonic() - max(self._finished_at, self._last_heard) > _QUIET_S
+        ):
+            self._end("finished")
+
+    def _end(self, kind: str) -> None:
+        self._save()
+        self.done.set_result(kind)
 
     # --- the learner ------------------------------------------------------------------------
 
@@ -199,6 +260,7 @@ class AgentNode(Node):
                 self._publish_diagnostics(step.ns)
                 self.episodes_done += 1
                 self._save()
+                self._check_finished()
 
     def _act(self, ns: int) -> None:
         action = self.learner.act(self.settings.greedy)
@@ -229,7 +291,7 @@ class AgentNode(Node):
     def _save(self) -> None:
         if self.settings.checkpoint:
             self.learner.save(self.settings.checkpoint)
-        write_node_report(self.settings.guard.report_file, list(self.guard.foreign), {})
+        write_node_report(self.settings.guard.report_file, list(self.guard.foreign), self.refused)
 
 
 def main(argv: Sequence[str] | None = None, *, hard_exit: bool = False) -> int:

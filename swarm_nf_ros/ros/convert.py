@@ -11,12 +11,16 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Pose, PoseArray, TwistStamped, Vector3Stamped
 from rosgraph_msgs.msg import Clock
 
+from swarm_nf_ros.errors import SwarmNfError
 from swarm_nf_ros.ros.events import Event, EventError, decode_event, encode_event
 from swarm_nf_ros.ros.names import Status
 from swarm_nf_ros.world import MOVES, Action
 
 __all__ = [
     "FRAME_ID",
+    "MessageError",
+    "checked_poses",
+    "checked_reward",
     "action_from_msg",
     "action_msg",
     "clock_from_msg",
@@ -35,8 +39,15 @@ __all__ = [
 ]
 
 FRAME_ID = "arena"
+
+
+class MessageError(SwarmNfError, ValueError):
+    """A message that cannot be the world's: refused at the boundary, counted, never learned
+    from."""
+
 _NS = 1_000_000_000
 _MOVE_INDEX = {move: j for j, move in enumerate(MOVES)}
+_STATUS_VALUES = frozenset(float(s) for s in Status)
 
 
 def stamp(ns: int) -> Time:
@@ -82,6 +93,38 @@ def poses_msg(ns: int, positions: Sequence[tuple[float, float]]) -> PoseArray:
 
 def poses_from_msg(msg: PoseArray) -> list[tuple[float, float]]:
     return [(p.position.x, p.position.y) for p in msg.poses]
+
+
+def checked_poses(
+    msg: PoseArray, n_agents: int, width: float, height: float
+) -> list[tuple[float, float]]:
+    """The poses of a /swarm/poses message, refused (:class:`MessageError`) unless there is one
+    per agent, each finite and inside the arena [0, width] x [0, height]."""
+    if msg.header.frame_id != FRAME_ID:
+        raise MessageError(f"poses: frame {msg.header.frame_id!r}, not {FRAME_ID!r}")
+    poses = [(p.position.x, p.position.y) for p in msg.poses]
+    if len(poses) != n_agents:
+        raise MessageError(f"poses: {len(poses)} poses for {n_agents} agents")
+    for i, (x, y) in enumerate(poses):
+        if not (0.0 <= x <= width and 0.0 <= y <= height):  # also false for NaN
+            raise MessageError(f"poses: agent {i} at ({x}, {y}), outside the arena "
+                               f"[0, {width:g}] x [0, {height:g}]")
+    return poses
+
+
+def checked_reward(msg: Vector3Stamped) -> tuple[int, float, Status, int]:
+    """:func:`reward_from_msg`, refused (:class:`MessageError`) unless the reward is finite,
+    the status one of :class:`Status` and the episode a whole number >= 1."""
+    v = msg.vector
+    if msg.header.frame_id != FRAME_ID:
+        raise MessageError(f"reward: frame {msg.header.frame_id!r}, not {FRAME_ID!r}")
+    if not math.isfinite(v.x):
+        raise MessageError(f"reward: not finite: {v.x}")
+    if v.y not in _STATUS_VALUES:
+        raise MessageError(f"reward: not a status: {v.y}")
+    if not (math.isfinite(v.z) and v.z >= 1 and float(v.z).is_integer()):
+        raise MessageError(f"reward: not an episode number: {v.z}")
+    return reward_from_msg(msg)
 
 
 def reward_msg(ns: int, reward: float, status: Status, episode: int) -> Vector3Stamped:
@@ -177,7 +220,10 @@ def event_msg(ns: int, event: Event) -> DiagnosticArray:
 
 def event_from_msg(msg: DiagnosticArray) -> tuple[int, Event]:
     """(stamp ns, event) of an episode event; raises
-    :class:`~swarm_nf_ros.ros.events.EventError` for a message that is none."""
+    :class:`~swarm_nf_ros.ros.events.EventError` for a message that is none (not one status
+    named ``episode``, an unknown kind, a missing, extra or malformed key)."""
+    if len(msg.status) != 1 or msg.status[0].name != "episode":
+        raise EventError("not an episode event: want one status named 'episode'")
     ns, kind, values = status_from_msg(msg)
     return ns, decode_event(kind, values)
 

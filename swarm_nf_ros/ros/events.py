@@ -159,9 +159,21 @@ class _Values:
                 f"{self._kind} event: {key} is not a list of steps: {value!r}") from None
 
 
+_KEYS: dict[str, frozenset[str]] = {
+    EventKind.START: frozenset({"episode", "step"}),
+    EventKind.ARRIVAL: frozenset({"episode", "agent", "step"}),
+    EventKind.END: frozenset({"episode", "steps", "capped", "arrivals", "timeouts"}),
+    EventKind.FINISHED: frozenset({"episodes", "steps"}),
+    EventKind.ABORTED: frozenset({"error", "episode"}),
+}
+
+
 def decode_event(kind: str, values: Mapping[str, str]) -> Event:
     """The event a status message ``kind`` with ``values`` describes; raises
-    :class:`EventError` for anything else."""
+    :class:`EventError` for anything else (an unknown kind, a key too many or too few)."""
+    extra = set(values) - _KEYS.get(kind, set(values))
+    if extra:
+        raise EventError(f"{kind} event: unknown key(s) {', '.join(sorted(map(repr, extra)))}")
     v = _Values(kind, values)
     if kind == EventKind.START:
         return EpisodeStarted(v.integer("episode"), v.integer("step"))

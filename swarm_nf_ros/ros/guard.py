@@ -8,7 +8,9 @@ Three checks, each cheap where nothing is wrong:
   publisher is therefore caught on its first message, before that message is used, whenever the
   graph already knows it (DDS matches the writer, and the graph learns of it, before its data
   arrives). While a publisher's node name is not resolved yet, the topic's messages are held
-  (in order) for at most :data:`RESOLVE_S`; then the unnamed publisher is foreign;
+  (in order) for at most :data:`RESOLVE_S`; then the unnamed publisher is foreign. A topic
+  whose extra publishers were tolerated (``allow``) is asked again only when their number
+  changes;
 - **every second** (:meth:`PublisherGuard.poll`) and **at every episode** (:meth:`check_all`):
   every topic the node reads, which also catches a publisher that replaced the rightful one.
 
@@ -60,6 +62,8 @@ class PublisherGuard:
         self._held: dict[str, list[Callable[[], None]]] = {}
         self._pending_since: dict[str, float] = {}
         self._checked_at = -CHECK_PERIOD_S
+        self._cleared: dict[str, int] = {}
+        """Topics cleared with more than one publisher, and with how many."""
 
     def publishers(self, topic: str) -> list[NodeId]:
         return [(i.node_namespace, i.node_name)
@@ -74,10 +78,11 @@ class PublisherGuard:
         if held is not None:
             held.append(deliver)
             return
-        if publisher_count <= 1:
+        if publisher_count <= 1 or self._cleared.get(topic) == publisher_count:
             deliver()
             return
         if self._clear(topic, time.monotonic()):
+            self._cleared[topic] = publisher_count  # tolerated: not asked again per message
             deliver()
         elif not self.stopped:
             self._held[topic] = [deliver]

@@ -35,6 +35,8 @@ _SCENARIO_PARAMS: dict[str, tuple[Any, str]] = {
     "overrides": (Parameter.Type.STRING_ARRAY, "section.key=value overrides, as `train --set`"),
     "episodes": (0, "episodes to run; 0 takes the scenario's experiment.episodes"),
     "seed": (-1, "run seed; -1 takes the scenario's experiment.seed"),
+    "step_period": (0.1, "sim seconds one step advances /clock (every node of a run must "
+                    "agree: an agent refuses stamps far ahead of its current step)"),
 }
 _GUARD_PARAMS: dict[str, tuple[Any, str]] = {
     "allow_foreign_publishers": (False, "a publisher the publisher policy does not allow on a "
@@ -45,7 +47,6 @@ _GUARD_PARAMS: dict[str, tuple[Any, str]] = {
 }
 _WORLD_PARAMS: dict[str, tuple[Any, str]] = {
     "mode": ("lockstep", "lockstep: step when every action for the step is in; realtime: rate_hz"),
-    "step_period": (0.1, "sim seconds one step advances /clock"),
     "rate_hz": (10.0, "steps per wall second in realtime mode"),
     "action_timeout": (5.0, "wall seconds to wait for an action before it counts as stay"),
     "start_timeout": (30.0, "wall seconds to wait for every agent to be matched on every topic"),
@@ -115,6 +116,7 @@ class AgentSettings:
     diagnostics: bool
     recorder: bool
     guard: GuardSettings = GuardSettings()
+    step_period_ns: int = 100_000_000
 
 
 def _declare(node: Node, params: dict[str, tuple[Any, str]]) -> dict[str, Any]:
@@ -199,6 +201,7 @@ def read_agent_settings(node: Node, index: int) -> AgentSettings:
     n = scenario.world.n_agents
     if not 0 <= index < n:
         raise ConfigError(f"index: must be 0..{n - 1} for {scenario.name}, got {index}")
+    _positive("step_period", values["step_period"])
     if values["temperature"] < 0 or not math.isfinite(values["temperature"]):
         raise ConfigError(f"parameter temperature: must be >= 0, got {values['temperature']!r}")
     if values["temperature"] > 0:
@@ -213,4 +216,5 @@ def read_agent_settings(node: Node, index: int) -> AgentSettings:
         diagnostics=values["diagnostics"],
         recorder=values["recorder"],
         guard=_guard(values),
+        step_period_ns=round(values["step_period"] * 1e9),
     )

@@ -32,6 +32,8 @@ __all__ = [
     "CLOCK",
     "EPISODE",
     "EVENT_QOS",
+    "INPUT_DEPTH",
+    "input_qos",
     "POSES",
     "PROGRESS_QOS",
     "RECORDER_PROGRESS",
@@ -68,3 +70,17 @@ PROGRESS_QOS = QoSProfile(
     durability=DurabilityPolicy.VOLATILE,
 )
 """The recorder's progress: only the latest matters."""
+
+INPUT_DEPTH = 1000
+"""The history of a node's own subscriptions (the writers keep :data:`STEP_HISTORY`). A DDS
+reader's history is shared by all the writers it matches, so a burst from a foreign writer pushes
+the oldest samples out before the node takes them; this deep, a burst of a few hundred messages
+(the floods of tests/ros/test_guard.py) cannot push out the world's. A larger one still can: the
+world then declares the agent lost and the run stops (docs/security.md)."""
+
+
+def input_qos(qos: QoSProfile) -> QoSProfile:
+    """``qos`` with the reader history :data:`INPUT_DEPTH` (reliability and durability kept,
+    so it matches the same writers)."""
+    return QoSProfile(history=qos.history, depth=max(qos.depth, INPUT_DEPTH),
+                      reliability=qos.reliability, durability=qos.durability)

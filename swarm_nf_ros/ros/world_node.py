@@ -51,6 +51,7 @@ from swarm_nf_ros.ros.topics import (
     action_topic,
     agent_name,
     agent_namespace,
+    input_qos,
     reward_topic,
 )
 from swarm_nf_ros.world import make_world
@@ -88,6 +89,8 @@ class WorldNode(Node):
         self.n_agents = len(self.names)
         self.done: Future = Future()
         """Completes at the end of the run; its result is None, or the error that stopped it."""
+        self.refused: dict[str, int] = {}
+        """Actions refused at the boundary (not a move of the arena), per topic."""
 
         self._clock_pub = self.create_publisher(Clock, CLOCK, STEP_QOS)
         self._poses_pub = self.create_publisher(PoseArray, POSES, STEP_QOS)
@@ -105,7 +108,7 @@ class WorldNode(Node):
         )
         self._action_subs = [
             self.create_subscription(
-                TwistStamped, action_topic(i), partial(self._on_action, i), STEP_QOS
+                TwistStamped, action_topic(i), partial(self._on_action, i), input_qos(STEP_QOS)
             )
             for i in range(self.n_agents)
         ]
@@ -175,7 +178,7 @@ class WorldNode(Node):
         self._write_report()
 
     def _write_report(self) -> None:
-        write_node_report(self.settings.guard.report_file, list(self.guard.foreign), {})
+        write_node_report(self.settings.guard.report_file, list(self.guard.foreign), self.refused)
 
     def _on_foreign(self, foreign: Foreign) -> None:
         line = foreign.describe()
@@ -208,8 +211,11 @@ class WorldNode(Node):
         try:
             ns, action = convert.action_from_msg(msg, self._continuous)
         except ValueError as exc:
+            topic = action_topic(index)
+            self.refused[topic] = self.refused.get(topic, 0) + 1
             self.get_logger().warning(
-                f"{self.names[index]}: ignored action: {exc}", throttle_duration_sec=5.0)
+                f"{self.names[index]}: refused {self.refused[topic]} action(s): {exc}",
+                throttle_duration_sec=5.0)
             return
         self._apply(self.lockstep.on_action(time.monotonic(), index, ns, action))
 

@@ -268,3 +268,16 @@ def _with_meta(tmp_path, name, change):
 def test_load_refuses_a_malformed_file_with_one_message(tmp_path, name, change, message):
     with pytest.raises(CheckpointError, match=message):
         FuzzyActorCritic.load(_with_meta(tmp_path, name, change))
+
+
+@pytest.mark.parametrize("key, value", [("v", np.nan), ("w", np.inf)])
+def test_a_learner_with_non_finite_weights_is_refused_in_one_line(tmp_path, key, value):
+    arrays = _trained().state_arrays()
+    arrays[key] = arrays[key].copy()
+    arrays[key].flat[0] = value
+    path = tmp_path / "nan.npz"
+    np.savez(path, **arrays)
+    with pytest.raises(CheckpointError) as info:
+        FuzzyActorCritic.load(path)
+    assert str(info.value) == (f"{path}: 1 of {arrays[key].size} values of {key} are not finite "
+                               "(NaN or infinite): not a learner to go on from")

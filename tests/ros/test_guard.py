@@ -5,16 +5,30 @@ import json
 import threading
 import time
 
+import numpy as np
 import rclpy
-from geometry_msgs.msg import TwistStamped
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PoseArray, TwistStamped, Vector3Stamped
 from rclpy.context import Context
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
 from swarm_nf_ros.cli import main
 from swarm_nf_ros.ros import convert
+from swarm_nf_ros.ros.events import RunFinished
 from swarm_nf_ros.ros.runtime import make_executor
-from swarm_nf_ros.ros.topics import CLOCK, STEP_QOS, action_topic
+from swarm_nf_ros.ros.topics import (
+    CLOCK,
+    EPISODE,
+    EVENT_QOS,
+    POSES,
+    STEP_QOS,
+    Status,
+    action_topic,
+    reward_topic,
+)
+from swarm_nf_ros.scenarios import resolve
+from swarm_nf_ros.train import make_run, run_episode
 
 
 class Rogue:
@@ -150,3 +164,86 @@ def test_allowed_foreign_publishers_are_counted_in_run_json(domain_id, monkeypat
     assert report["foreign_publishers"] == [
         "/agent_1/action: foreign publisher: node 'intruder' in namespace '/lab' "
         "(only /agent_1/agent_1 may publish there)"]
+
+
+class Forger:
+    """An intruder that reads /clock and, every step, sends what cannot be the world's: NaN,
+    out-of-arena and wrongly counted poses for the next step, a replay of the last step's poses,
+    a flood of far-future poses, bad rewards, and fake or malformed episode events (a
+    ``finished`` with the run's own episode count among them)."""
+
+    def __init__(self, domain_id, episodes):
+        self.context = Context()
+        rclpy.init(context=self.context, domain_id=domain_id)
+        self.node = Node("forger", context=self.context)
+        self.episodes = episodes
+        self.steps = 0
+        self._poses = self.node.create_publisher(PoseArray, POSES, STEP_QOS)
+        self._reward = self.node.create_publisher(Vector3Stamped, reward_topic(0), STEP_QOS)
+        self._events = self.node.create_publisher(DiagnosticArray, EPISODE, EVENT_QOS)
+        self.node.create_subscription(Clock, CLOCK, self._on_clock, STEP_QOS)
+        self._stop = threading.Event()
+        self._executor = make_executor(self.context, "single")
+        self._executor.add_node(self.node)
+        self._thread = threading.Thread(target=self._spin, daemon=True)
+        self._thread.start()
+
+    def _on_clock(self, msg):
+        ns, period = convert.clock_from_msg(msg), 100_000_000
+        nxt = ns + period
+        self._poses.publish(convert.poses_msg(nxt, [(float("nan"), 1.0), (1.0, 1.0)]))
+        self._poses.publish(convert.poses_msg(nxt, [(-5.0, 1.0), (1.0, 99.0)]))
+        self._poses.publish(convert.poses_msg(nxt, [(2.0, 2.0)]))
+        self._poses.publish(convert.poses_msg(ns - period, [(2.0, 2.0), (3.0, 3.0)]))
+        self._reward.publish(convert.reward_msg(nxt, float("nan"), Status.TRAVELLING, 1))
+        self._reward.publish(convert.reward_msg(ns + 10**15, 5.0, Status.TRAVELLING, 1))
+        if self.steps % 50 == 0:
+            for k in range(300):
+                self._poses.publish(convert.poses_msg(ns + 10**15 + k, [(2.0, 2.0), (3.0, 3.0)]))
+            self._events.publish(convert.event_msg(ns, RunFinished(self.episodes, 1)))
+            bad = convert.event_msg(ns, RunFinished(self.episodes, 1))
+            bad.status[0].message = "begin"
+            self._events.publish(bad)
+        self.steps += 1
+
+    def _spin(self):
+        while not self._stop.is_set():
+            self._executor.spin_once(timeout_sec=0.02)
+
+    def close(self):
+        self._stop.set()
+        self._thread.join(5)
+        self._executor.remove_node(self.node)
+        self.node.destroy_node()
+        self._executor.shutdown()
+        rclpy.try_shutdown(context=self.context)
+
+
+def test_forged_poses_rewards_floods_and_a_fake_finished_change_nothing_and_are_counted(
+    swarm_system, domain_id
+):
+    episodes, seed, overrides = 5, 5, ["world.max_steps=200"]
+    allow = {"allow_foreign_publishers": True}
+    forger = Forger(domain_id, episodes)
+    try:
+        with swarm_system("paper-b-swarm", episodes=episodes, seed=seed, domain_id=domain_id,
+                          overrides=overrides, world_params=allow,
+                          agent_params={0: allow, 1: allow}) as system:
+            agent = system.agents[0]
+            result = system.wait_finished(timeout_s=120)
+            learners = [(a.learner.v.copy(), a.learner.w.copy()) for a in system.agents]
+            refused = dict(agent.refused)
+            foreign = list(system.world.guard.foreign)
+    finally:
+        forger.close()
+    assert result.error is None and forger.steps > 100, (result.error, forger.steps)
+    s = resolve("paper-b-swarm", None, [*overrides, f"experiment.seed={seed}"])
+    env, headless = make_run(s, seed)
+    assert [e.steps for e in result.episodes] == [run_episode(env, headless).steps
+                                                  for _ in range(episodes)]
+    for (v, w), learner in zip(learners, headless):
+        assert np.isfinite(v).all() and np.array_equal(v, learner.v)
+        assert np.array_equal(w, learner.w)
+    assert refused[POSES] > 4 * 100 and refused[reward_topic(0)] > 2 * 100, refused
+    assert refused[EPISODE] >= 2, refused
+    assert any("node 'forger'" in line for line in foreign), foreign

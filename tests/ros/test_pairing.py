@@ -83,11 +83,66 @@ def test_the_episode_ends_for_the_agent_when_it_arrives_or_is_truncated():
         assert pairing.add_reward(30, 0.0, TRAVELLING, 1) == []
 
 
-def test_poses_without_rewards_are_kept_up_to_the_limit_newest_first():
-    """After the agent arrived the others still travel: poses keep coming, rewards do not."""
+def test_poses_without_rewards_are_kept_up_to_the_limit_farthest_dropped_first():
+    """After the agent arrived the others still travel: poses keep coming, rewards do not (at
+    most world.max_steps of them: the agent node sets the limit above that)."""
     pairing = StampPairing(max_unpaired=4)
     for ns in range(0, 60, 10):
         assert pairing.add_pose(ns, ns) == []
-    assert pairing.unpaired_poses == [20, 30, 40, 50]
-    assert _steps(pairing.add_reward(50, 0.0, START, 2)) == [(50, START, 50)]
+    assert pairing.unpaired_poses == [0, 10, 20, 30] and pairing.refused_poses == 2
+    assert _steps(pairing.add_reward(30, 0.0, START, 2)) == [(30, START, 30)]
     assert StampPairing().max_unpaired == MAX_UNPAIRED_POSES
+
+
+def _started(horizon=None, max_unpaired=MAX_UNPAIRED_POSES):
+    """A pairing (period: 100 ns) that has paired a start at 0 and a step at 100."""
+    pairing = StampPairing(max_unpaired=max_unpaired, horizon=horizon, period_ns=100)
+    pairing.add_reward(0, 0.0, START, 1)
+    pairing.add_pose(0, "x0")
+    pairing.add_reward(100, 0.5, TRAVELLING, 1)
+    pairing.add_pose(100, "x1")
+    return pairing
+
+
+def test_a_flood_of_future_stamps_cannot_push_out_the_step_awaited():
+    pairing = _started(max_unpaired=8)
+    for k in range(300):
+        pairing.add_pose(10_000 + 100 * k, "fake")
+    assert pairing.refused_poses == 300 - 8
+    assert _steps(pairing.add_reward(200, 0.5, TRAVELLING, 1)) == []
+    assert _steps(pairing.add_pose(200, "x2")) == [(200, TRAVELLING, "x2")]
+
+
+def test_stamps_beyond_the_horizon_are_refused():
+    pairing = _started(horizon=5)
+    assert pairing.add_pose(100 + 6 * 100, "far") == [] and pairing.refused_poses == 1
+    assert pairing.add_reward(10**12, 9.0, TRAVELLING, 1) == [] and pairing.refused_rewards == 1
+    pairing.add_pose(100 + 5 * 100, "near")
+    assert pairing.unpaired_poses == [600] and pairing.pending_rewards == 0
+
+
+def test_stale_and_duplicate_stamps_are_refused_and_the_first_kept():
+    pairing = _started()
+    pairing.add_pose(100, "replayed")
+    pairing.add_reward(0, 0.0, START, 1)
+    assert (pairing.refused_poses, pairing.refused_rewards) == (1, 1)
+    pairing.add_pose(200, "first")
+    pairing.add_pose(200, "second")
+    assert _steps(pairing.add_reward(200, 0.5, TRAVELLING, 1)) == [(200, TRAVELLING, "first")]
+    assert pairing.refused_poses == 2
+
+
+def test_before_the_first_step_the_horizon_counts_from_the_start_of_the_run():
+    pairing = StampPairing(horizon=5, period_ns=100)
+    assert pairing.add_reward(10**15, 5.0, START, 1) == []
+    assert pairing.add_pose(10**15, "fake") == []
+    assert (pairing.refused_rewards, pairing.refused_poses) == (1, 1)
+    assert _steps(pairing.add_reward(0, 0.0, START, 1)) == []
+    assert _steps(pairing.add_pose(0, "x0")) == [(0, START, "x0")]
+
+
+def test_a_reward_stamped_ahead_waits_behind_the_real_next_one():
+    pairing = _started()
+    assert pairing.add_reward(500, 9.0, TRAVELLING, 1) == []
+    pairing.add_reward(200, 0.5, TRAVELLING, 1)
+    assert _steps(pairing.add_pose(200, "x2")) == [(200, TRAVELLING, "x2")]
