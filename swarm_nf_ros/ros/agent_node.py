@@ -47,7 +47,7 @@ from swarm_nf_ros.seeding import agent_rng
 __all__ = ["AgentNode", "main"]
 
 _ACK_GRACE_S = 0.3
-_QUIET_S = 1.0
+_QUIET_S = 5.0
 """After a ``finished`` before this agent's last episode: how long nothing more must come."""
 
 
@@ -218,8 +218,8 @@ class AgentNode(Node):
             return
         if isinstance(event, RunFinished):
             # Believed once this agent has done every episode of the run; otherwise only once
-            # nothing more comes (a finished that is not the world's changes nothing while the
-            # run goes on).
+            # nothing more comes for _QUIET_S (a finished that is not the world's changes nothing
+            # while the run goes on).
             if event.episodes != self.settings.scenario.experiment.episodes:
                 self._refuse(EPISODE, f"finished after {event.episodes} episodes, not "
                              f"{self.settings.scenario.experiment.episodes}")

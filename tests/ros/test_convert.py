@@ -110,3 +110,46 @@ def test_a_serialized_clock_reads_back_without_deserializing():
 
     ns = 12_345 * 100_000_000 + 7
     assert convert.clock_ns_from_cdr(serialize_message(convert.clock_msg(ns))) == ns
+
+
+@pytest.mark.parametrize(("positions", "message"), [
+    ([(float("nan"), 1.0), (1.0, 1.0)], "agent 0 at (nan, 1.0), outside the arena [0, 36] x [0, 36]"),
+    ([(1.0, 1.0), (1.0, 37.0)], "agent 1 at (1.0, 37.0), outside the arena"),
+    ([(1.0, float("inf")), (1.0, 1.0)], "agent 0 at (1.0, inf)"),
+    ([(1.0, 1.0)], "1 poses for 2 agents"),
+])
+def test_poses_that_cannot_be_the_worlds_are_refused(positions, message):
+    with pytest.raises(convert.MessageError, match=re.escape(message)):
+        convert.checked_poses(convert.poses_msg(0, positions), 2, 36, 36)
+    assert convert.checked_poses(convert.poses_msg(0, [(0.0, 36.0), (1.0, 1.0)]), 2, 36, 36) == [
+        (0.0, 36.0), (1.0, 1.0)]
+
+
+def test_a_pose_in_another_frame_is_refused():
+    msg = convert.poses_msg(0, [(1.0, 1.0)])
+    msg.header.frame_id = "map"
+    with pytest.raises(convert.MessageError, match="frame 'map'"):
+        convert.checked_poses(msg, 1, 36, 36)
+
+
+@pytest.mark.parametrize(("field", "value", "message"), [
+    ("x", float("nan"), "not finite"), ("y", 7.0, "not a status: 7.0"),
+    ("y", 1.5, "not a status"), ("z", 0.0, "not an episode number"),
+    ("z", float("inf"), "not an episode number"),
+])
+def test_rewards_that_cannot_be_the_worlds_are_refused(field, value, message):
+    msg = convert.reward_msg(5, -1.0, Status.TRAVELLING, 2)
+    setattr(msg.vector, field, value)
+    with pytest.raises(convert.MessageError, match=message):
+        convert.checked_reward(msg)
+    assert convert.checked_reward(convert.reward_msg(5, -1.0, Status.ARRIVED, 2)) == (
+        5, -1.0, Status.ARRIVED, 2)
+
+
+def test_an_event_with_a_key_too_many_or_not_named_episode_is_refused():
+    with pytest.raises(EventError, match="finished event: unknown key\\(s\\) 'reset'"):
+        decode_event("finished", {"episodes": "3", "steps": "9", "reset": "1"})
+    msg = convert.event_msg(3, RunFinished(episodes=3, steps=9))
+    msg.status[0].name = "other"
+    with pytest.raises(EventError, match="want one status named 'episode'"):
+        convert.event_from_msg(msg)

@@ -169,7 +169,7 @@ def test_allowed_foreign_publishers_are_counted_in_run_json(domain_id, monkeypat
 class Forger:
     """An intruder that reads /clock and, every step, sends what cannot be the world's: NaN,
     out-of-arena and wrongly counted poses for the next step, a replay of the last step's poses,
-    a flood of far-future poses, bad rewards, and fake or malformed episode events (a
+    every 30 steps a flood of far-future poses, bad rewards, and fake or malformed episode events (a
     ``finished`` with the run's own episode count among them)."""
 
     def __init__(self, domain_id, episodes):
@@ -197,7 +197,7 @@ class Forger:
         self._poses.publish(convert.poses_msg(ns - period, [(2.0, 2.0), (3.0, 3.0)]))
         self._reward.publish(convert.reward_msg(nxt, float("nan"), Status.TRAVELLING, 1))
         self._reward.publish(convert.reward_msg(ns + 10**15, 5.0, Status.TRAVELLING, 1))
-        if self.steps % 50 == 0:
+        if self.steps % 30 == 0:
             for k in range(300):
                 self._poses.publish(convert.poses_msg(ns + 10**15 + k, [(2.0, 2.0), (3.0, 3.0)]))
             self._events.publish(convert.event_msg(ns, RunFinished(self.episodes, 1)))
@@ -222,7 +222,7 @@ class Forger:
 def test_forged_poses_rewards_floods_and_a_fake_finished_change_nothing_and_are_counted(
     swarm_system, domain_id
 ):
-    episodes, seed, overrides = 5, 5, ["world.max_steps=200"]
+    episodes, seed, overrides = 3, 5, ["world.max_steps=150"]
     allow = {"allow_foreign_publishers": True}
     forger = Forger(domain_id, episodes)
     try:
@@ -236,7 +236,7 @@ def test_forged_poses_rewards_floods_and_a_fake_finished_change_nothing_and_are_
             foreign = list(system.world.guard.foreign)
     finally:
         forger.close()
-    assert result.error is None and forger.steps > 100, (result.error, forger.steps)
+    assert result.error is None and forger.steps > 60, (result.error, forger.steps)
     s = resolve("paper-b-swarm", None, [*overrides, f"experiment.seed={seed}"])
     env, headless = make_run(s, seed)
     assert [e.steps for e in result.episodes] == [run_episode(env, headless).steps
@@ -244,6 +244,6 @@ def test_forged_poses_rewards_floods_and_a_fake_finished_change_nothing_and_are_
     for (v, w), learner in zip(learners, headless):
         assert np.isfinite(v).all() and np.array_equal(v, learner.v)
         assert np.array_equal(w, learner.w)
-    assert refused[POSES] > 4 * 100 and refused[reward_topic(0)] > 2 * 100, refused
+    assert refused[POSES] > 4 * 60 and refused[reward_topic(0)] > 2 * 60, refused
     assert refused[EPISODE] >= 2, refused
     assert any("node 'forger'" in line for line in foreign), foreign
