@@ -98,10 +98,29 @@ def cmd_train(args: argparse.Namespace) -> int:
     return 0
 
 
+def _check_initial_learners(scenario: ScenarioConfig) -> None:
+    """``experiment.init_from`` (or a pretraining, refused) as the agents will read it, before
+    any node starts: a missing or corrupt learner is one line here, not one per agent process."""
+    from swarm_nf_ros.core.actor_critic import FuzzyActorCritic
+    from swarm_nf_ros.ros.params import initial_learner
+
+    for i in range(scenario.world.n_agents):
+        path = initial_learner(scenario, i)
+        if path:
+            FuzzyActorCritic.load(path, scenario.learner)
+
+
 def cmd_run(args: argparse.Namespace) -> int:
-    from swarm_nf_ros.ros.launch import LaunchOptions, launch
+    from swarm_nf_ros.ros.launch import (
+        LaunchOptions,
+        check_capacity,
+        launch,
+        memory_available_mib,
+    )
 
     scenario = _scenario(args)
+    check_capacity(scenario.world.n_agents, args.in_process, memory_available_mib())
+    _check_initial_learners(scenario)
     stamp = time.strftime("%Y%m%d-%H%M%S")
     out = Path(args.out) if args.out else Path("out") / f"run-{scenario.name}-{stamp}"
     if (out / "run.json").exists():

@@ -100,9 +100,14 @@ def _from_summary(
     from mcap.reader import make_reader
     from mcap_ros2.decoder import DecoderFactory
 
+    from mcap.exceptions import McapError
+
     with open(reader.mcap_path, "rb") as fh:
         mcap = make_reader(fh, decoder_factories=[DecoderFactory()])
-        summary = mcap.get_summary()
+        try:
+            summary = mcap.get_summary()
+        except McapError:  # magic at both ends, no valid footer and summary between
+            return None
         if summary is None or summary.statistics is None:
             return None
         stats = summary.statistics

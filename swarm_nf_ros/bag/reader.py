@@ -183,6 +183,9 @@ def recover(broken: Path, out: Path) -> tuple[Path, int]:
     reader = BagReader(broken)
     topics = reader.topics()
     messages = list(reader.messages())
+    if not messages:
+        raise BagError(f"{'; '.join(reader.damage) or broken}: no readable message to "
+                       "recover; nothing written")
     writer = BagWriter(out.parent, out.name, custom_data=reader.custom)
     with writer:
         for topic, (type_name, qos) in topics.items():

@@ -24,6 +24,7 @@ from rclpy.task import Future
 
 from swarm_nf_ros.core.actor_critic import FuzzyActorCritic
 from swarm_nf_ros.core.observation import input_size, observe
+from swarm_nf_ros.errors import ConfigError
 from swarm_nf_ros.ros import convert
 from swarm_nf_ros.ros.events import EventError, RunAborted, RunFinished
 from swarm_nf_ros.ros.guard import PublisherGuard, write_node_report
@@ -62,6 +63,8 @@ class AgentNode(Node):
         parameter_overrides: Sequence[Parameter] | None = None,
         cli_args: Sequence[str] | None = None,
     ) -> None:
+        if index < 0:  # before it names a node: agent_-1 is no valid name
+            raise ConfigError(f"index: must be >= 0, got {index}")
         super().__init__(
             agent_name(index),
             namespace=agent_namespace(index),
@@ -79,7 +82,7 @@ class AgentNode(Node):
             self.learner = FuzzyActorCritic(
                 s.scenario.learner, input_size(s.scenario.learner.inputs), rng
             )
-        self.learner.learning = s.learning
+        self.learner.learning = s.learning and s.scenario.experiment.learning  # as train does
         self.index = index
         self.done: Future = Future()
         """Completes when the world announces the end of the run (result: the event kind)."""

@@ -71,6 +71,67 @@ class LaunchOptions:
     """A foreign publisher on a topic of the run is logged and counted instead of stopping it."""
 
 
+MAX_AGENTS = 64
+"""The most agents one ``swarm-nf run`` starts: a node process each (see :data:`NODE_MIB`)."""
+NODE_MIB = 85
+"""Memory one node process takes (measured: 80-83 MiB resident for a world, an agent or the
+recorder at the start of a paper-b-swarm run, plus a few shared-memory segments); a learner's
+rules add to it as it learns."""
+IN_PROCESS_NODE_MIB = 10
+"""What one more node on the shared executor of ``--in-process`` adds (an estimate)."""
+
+
+def memory_available_mib() -> float | None:
+    """Memory this process may still use, in MiB: the smaller of the machine's available memory
+    and the room left under the cgroup's limit (v2 or v1); None where neither can be read."""
+    values: list[float] = []
+    try:
+        with open("/proc/meminfo") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    values.append(int(line.split()[1]) / 1024)
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        with open("/proc/self/cgroup") as fh:
+            lines = fh.read().splitlines()
+    except OSError:
+        lines = []
+    for line in lines:
+        _, controllers, path = line.split(":", 2)
+        if controllers == "":  # v2
+            limit, usage = f"/sys/fs/cgroup{path}/memory.max", f"/sys/fs/cgroup{path}/memory.current"
+        elif "memory" in controllers.split(","):  # v1
+            base = f"/sys/fs/cgroup/memory{path}"
+            limit, usage = f"{base}/memory.limit_in_bytes", f"{base}/memory.usage_in_bytes"
+        else:
+            continue
+        try:
+            with open(limit) as fl, open(usage) as fu:
+                text = fl.read().strip()
+                if text != "max" and int(text) < 1 << 60:
+                    values.append((int(text) - int(fu.read().strip())) / 2**20)
+        except (OSError, ValueError):
+            continue
+    return min(values) if values else None
+
+
+def check_capacity(n_agents: int, in_process: bool, available_mib: float | None) -> None:
+    """Refuse (one line) a run of more than :data:`MAX_AGENTS` agents, or one whose nodes would
+    not fit into ``available_mib``, before anything starts."""
+    if n_agents > MAX_AGENTS:
+        raise SwarmNfError(
+            f"world.starts: {n_agents} agents; swarm-nf run starts at most {MAX_AGENTS} (a node "
+            f"process each, about {NODE_MIB} MiB); train headless for more")
+    nodes = n_agents + 2  # the world and the recorder
+    need = NODE_MIB + nodes * IN_PROCESS_NODE_MIB if in_process else nodes * NODE_MIB
+    if available_mib is not None and need > available_mib:
+        raise SwarmNfError(
+            f"{n_agents} agents need about {need} MiB ({nodes} nodes"
+            + (" in one process" if in_process else f" x {NODE_MIB} MiB")
+            + f"), only {available_mib:.0f} MiB are available")
+
+
 BUSY_CPU = 0.4
 """A background recorder (SCHED_IDLE) runs only on idle cores, and the world waits for it when it
 falls behind, so on a machine whose cores other work keeps busy it slows the whole run. So
@@ -512,8 +573,10 @@ def _report(
 
 def launch(opts: LaunchOptions) -> int:
     """Run the nodes; 0 when every node finished cleanly."""
-    from swarm_nf_ros.ros.runtime import use_fast_discovery
+    from swarm_nf_ros.ros.runtime import remove_stale_shm, use_fast_discovery
 
+    check_capacity(opts.scenario.world.n_agents, opts.in_process, memory_available_mib())
+    remove_stale_shm()  # what earlier runs' processes left in /dev/shm (their port files too)
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     use_fast_discovery()
     env = dict(os.environ)

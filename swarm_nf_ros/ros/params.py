@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType
@@ -23,6 +24,7 @@ __all__ = [
     "GuardSettings",
     "RecorderSettings",
     "WorldSettings",
+    "initial_learner",
     "read_agent_settings",
     "read_recorder_settings",
     "read_world_settings",
@@ -194,6 +196,26 @@ def read_recorder_settings(node: Node) -> RecorderSettings:
     )
 
 
+def initial_learner(scenario: ScenarioConfig, index: int, resume_from: str = "") -> str:
+    """The learner file agent ``index`` starts from ("" for a fresh one), as ``swarm-nf
+    train`` chooses it for run 0: ``resume_from``, else ``experiment.init_from``'s
+    ``run_0/agent_<i>.npz``. A pretraining (``experiment.pretrain``, paper-d's) is not run
+    through ROS: refused (:class:`ConfigError`) unless a learner is given."""
+    from swarm_nf_ros.train import learner_path
+
+    exp = scenario.experiment
+    if resume_from:
+        return resume_from
+    if exp.init_from is not None:
+        return str(learner_path(Path(exp.init_from), 0, index))
+    if exp.pretrain is not None:
+        raise ConfigError(
+            f"experiment.pretrain: {scenario.name} starts from {exp.pretrain}'s learners, and "
+            f"swarm-nf run does not pretrain: train them (swarm-nf train --scenario "
+            f"{exp.pretrain} --runs 1 --out DIR) and add --set experiment.init_from=DIR/learners")
+    return ""
+
+
 def read_agent_settings(node: Node, index: int) -> AgentSettings:
     """``index`` names the node (agent_<i>), so it is given before any parameter is read."""
     values = _declare(node, {**_SCENARIO_PARAMS, **_GUARD_PARAMS, **_AGENT_PARAMS})
@@ -212,7 +234,7 @@ def read_agent_settings(node: Node, index: int) -> AgentSettings:
         learning=values["learning"],
         greedy=values["greedy"],
         checkpoint=values["checkpoint"],
-        resume_from=values["resume_from"],
+        resume_from=initial_learner(scenario, index, values["resume_from"]),
         diagnostics=values["diagnostics"],
         recorder=values["recorder"],
         guard=_guard(values),

@@ -2,8 +2,8 @@
 
 A run's topics each have one rightful publisher (the topic table in README.md):
 
-- ``/clock``, ``/swarm/poses``, ``/swarm/episode`` and every ``/agent_<i>/reward``: the node
-  ``world`` in namespace ``/``;
+- ``/clock``, ``/swarm/poses``, ``/swarm/episode``, ``/swarm/markers`` and every
+  ``/agent_<i>/reward``: the node ``world`` in namespace ``/``;
 - ``/agent_<i>/action`` and ``/agent_<i>/diagnostics``: the node ``agent_<i>`` in namespace
   ``/agent_<i>``;
 - ``/recorder/progress``: the node ``recorder`` in namespace ``/``.
@@ -49,6 +49,9 @@ __all__ = [
     "agent_node_id",
     "describe_node",
 ]
+
+MARKERS = "/swarm/markers"
+"""The world's visualization markers (where the world publishes them)."""
 
 NodeId = tuple[str, str]
 """(namespace, name) of a node, as the ROS graph reports it."""
@@ -121,7 +124,7 @@ class PublisherPolicy:
 
     def allowed(self, topic: str) -> NodeId | None:
         """The one node that may publish on ``topic``; None for a topic outside the run."""
-        if topic in (CLOCK, POSES, EPISODE):
+        if topic in (CLOCK, POSES, EPISODE, MARKERS):
             return WORLD
         if topic == RECORDER_PROGRESS:
             return RECORDER
@@ -133,7 +136,7 @@ class PublisherPolicy:
 
     def topics(self) -> tuple[str, ...]:
         """Every topic of the run."""
-        out = [CLOCK, POSES, EPISODE, RECORDER_PROGRESS]
+        out = [CLOCK, POSES, EPISODE, MARKERS, RECORDER_PROGRESS]
         for i in range(self.n_agents):
             out += [reward_topic(i), action_topic(i), diagnostics_topic(i)]
         return tuple(out)

@@ -28,6 +28,7 @@ __all__ = [
     "DISCOVERY_PROFILE",
     "make_executor",
     "node_main",
+    "params_file_error",
     "remove_stale_shm",
     "run_single_node",
     "spin_until",
@@ -144,9 +145,41 @@ def remove_stale_shm(folder: Path = SHM_DIR, min_age_s: float = 1.0) -> int:
     return removed
 
 
-def _bad_input(label: str, exc: BaseException) -> int:
+def _bad_input(label: str, exc: BaseException | str) -> int:
     print(f"ERROR: {label}: {exc}", file=sys.stderr)
     return EXIT_BAD_INPUT
+
+
+def params_file_error(argv: Sequence[str]) -> str | None:
+    """What is wrong with a ``--params-file`` among the ROS arguments of ``argv`` (missing,
+    unreadable, not YAML, not a mapping of node names to ``ros__parameters``), in one line; None
+    if nothing is. rcl's own refusal is a multi-line traceback, so it is checked first."""
+    import yaml
+
+    args = list(argv)
+    for k, arg in enumerate(args):
+        if arg != "--params-file":
+            continue
+        if k + 1 >= len(args):
+            return "--params-file: no file given"
+        path = Path(args[k + 1])
+        try:
+            doc = yaml.safe_load(path.read_text())
+        except FileNotFoundError:
+            return f"--params-file {path}: no such file"
+        except (OSError, UnicodeDecodeError) as exc:
+            return f"--params-file {path}: not readable ({exc})"
+        except yaml.YAMLError as exc:
+            where = getattr(exc, "problem_mark", None)
+            line = f" (line {where.line + 1})" if where is not None else ""
+            return f"--params-file {path}: not valid YAML{line}"
+        if not isinstance(doc, dict) or not all(
+            isinstance(v, dict) and isinstance(v.get("ros__parameters"), dict)
+            for v in doc.values()
+        ):
+            return (f"--params-file {path}: not a ROS parameter file (want node names, each "
+                    "with a ros__parameters mapping)")
+    return None
 
 
 def node_main(
@@ -161,11 +194,21 @@ def node_main(
     from rclpy.utilities import remove_ros_args
 
     argv = list(sys.argv if argv is None else argv)
+    ros_error: str | None = None
     try:
-        args = parser.parse_args(remove_ros_args(args=argv)[1:])
+        own = remove_ros_args(args=argv)[1:]
+    except RuntimeError as exc:  # rcl's RCLInvalidROSArgsError (it also reads --params-file)
+        own = argv[1:argv.index("--ros-args")] if "--ros-args" in argv else argv[1:]
+        lines = str(exc).strip().splitlines()
+        ros_error = f"ROS refused the arguments: {lines[0] if lines else type(exc).__name__}"
+    try:
+        args = parser.parse_args(own)
     except SystemExit as exc:
         return int(exc.code or 0)
     factory, label = build(args)
+    problem = params_file_error(argv) or ros_error
+    if problem is not None:
+        return _bad_input(label, problem)
     return run_single_node(factory, argv, label, hard_exit=hard_exit)
 
 
@@ -228,7 +271,11 @@ def _run_single_node(
     factory: Callable[[], Any], argv: Sequence[str], label: str, destroy: bool
 ) -> int:
     use_fast_discovery()
-    rclpy.init(args=list(argv), signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        rclpy.init(args=list(argv), signal_handler_options=SignalHandlerOptions.NO)
+    except RuntimeError as exc:  # rcl's RCLError: bad ROS arguments, a parameter file it refuses
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        return _bad_input(label, f"ROS refused the arguments: {first}")
     stop = _StopFlag()
     node: RunnableNode | None = None
     try:

@@ -4,6 +4,9 @@ import fcntl
 import os
 import time
 
+import pytest
+
+from swarm_nf_ros.ros import agent_node, world_node
 from swarm_nf_ros.ros.runtime import remove_stale_shm
 
 
@@ -41,3 +44,42 @@ def test_the_runtime_knows_no_concrete_node():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == str(["swarm_nf_ros.errors", "swarm_nf_ros.ros",
                                       "swarm_nf_ros.ros.runtime"])
+
+
+@pytest.mark.parametrize("content, message", [
+    (None, "no such file"),
+    ("/**: {ros__parameters: {episodes: [1,\n", "not valid YAML (line"),
+    ("- just\n- a list\n", "not a ROS parameter file"),
+    ("/**:\n  episodes: 3\n", "not a ROS parameter file"),
+])
+@pytest.mark.parametrize("script", ["world", "agent"])
+def test_a_node_script_with_a_broken_or_missing_params_file_is_one_line(
+    script, content, message, tmp_path, capsys
+):
+    path = tmp_path / "params.yaml"
+    if content is not None:
+        path.write_text(content)
+    if script == "world":
+        code = world_node.main(["world_node", "--ros-args", "--params-file", str(path)])
+    else:
+        code = agent_node.main(["agent_node", "--index", "0", "--ros-args",
+                                "--params-file", str(path)])
+    err = capsys.readouterr().err.strip().splitlines()
+    label = "world" if script == "world" else "agent_0"
+    assert code == 2 and len(err) == 1, err
+    assert err[0].startswith(f"ERROR: {label}: --params-file {path}: {message}"), err
+
+
+def test_an_agent_script_with_a_negative_index_is_one_line(capsys, domain_id, monkeypatch):
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain_id))
+    code = agent_node.main(["agent_node", "--index", "-1"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and err == ["ERROR: agent_-1: index: must be >= 0, got -1"]
+
+
+def test_ros_arguments_rcl_refuses_are_one_line(capsys, domain_id, monkeypatch):
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain_id))
+    code = world_node.main(["world_node", "--ros-args", "-p", "mode"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and err[0].startswith(
+        "ERROR: world: ROS refused the arguments: "), err
