@@ -53,7 +53,7 @@ def _writable_dir(path: Path) -> None:
     try:
         path.mkdir(parents=True, exist_ok=True)
         probe = path / ".write-test"
-        probe.write_text("")
+        probe.write_bytes(bytes(4096))  # an empty file fits even on a full disk
         probe.unlink()
     except OSError as exc:
         raise SwarmNfError(f"{path}: output folder is not writable ({exc.strerror or exc})") from None

@@ -2,9 +2,20 @@
 
 from __future__ import annotations
 
+import errno
+
 __all__ = [
     "BuildError", "CheckpointError", "ConfigError", "SwarmNfError", "UnknownScenarioError",
+    "describe_os_error",
 ]
+
+
+def describe_os_error(exc: BaseException) -> str:
+    """``No space left on device (ENOSPC)`` for an OSError; the message of anything else."""
+    if isinstance(exc, OSError) and exc.errno is not None:
+        name = errno.errorcode.get(exc.errno, str(exc.errno))
+        return f"{exc.strerror or exc} ({name})"
+    return str(exc)
 
 
 class SwarmNfError(Exception):

@@ -24,7 +24,7 @@ from rclpy.task import Future
 
 from swarm_nf_ros.core.actor_critic import FuzzyActorCritic
 from swarm_nf_ros.core.observation import input_size, observe
-from swarm_nf_ros.errors import ConfigError
+from swarm_nf_ros.errors import ConfigError, describe_os_error
 from swarm_nf_ros.ros import convert
 from swarm_nf_ros.ros.events import EventError, RunAborted, RunFinished
 from swarm_nf_ros.ros.guard import PublisherGuard, write_node_report
@@ -98,6 +98,7 @@ class AgentNode(Node):
         self._last_heard = time.monotonic()
         self.refused: dict[str, int] = {}
         """Messages refused at the boundary, per topic (never learned from)."""
+        self._save_failed = False
         self.error: str | None = None
         """Why this agent stopped before the end of the run (a foreign publisher), or None."""
         policy = PublisherPolicy(s.scenario.world.n_agents)
@@ -240,7 +241,7 @@ class AgentNode(Node):
             self._end("finished")
 
     def _end(self, kind: str) -> None:
-        self._save()
+        self._save(last=True)
         self.done.set_result(kind)
 
     # --- the learner ------------------------------------------------------------------------
@@ -289,12 +290,30 @@ class AgentNode(Node):
 
     def on_shutdown(self) -> None:
         """Ctrl-C or SIGTERM: keep what was learned."""
-        self._save()
+        self._save(last=True)
 
-    def _save(self) -> None:
-        if self.settings.checkpoint:
-            self.learner.save(self.settings.checkpoint)
-        write_node_report(self.settings.guard.report_file, list(self.guard.foreign), self.refused)
+    def _save(self, last: bool = False) -> None:
+        """The checkpoint (and the report file). One that cannot be written (a full disk) is
+        one line naming the path and the errno; the learner stays in memory and is tried
+        again at the end (``last``), where a second failure fails the agent."""
+        path = self.settings.checkpoint
+        if path and (last or not self._save_failed):
+            try:
+                self.learner.save(path)
+                self._save_failed = False
+            except OSError as exc:
+                line = f"cannot save the learner to {path}: {describe_os_error(exc)}"
+                if last:
+                    self.error = f"{line}; it is lost"
+                    self.get_logger().error(self.error)
+                elif not self._save_failed:
+                    self.get_logger().error(f"{line}; kept in memory, tried again at the end")
+                self._save_failed = True
+        try:
+            write_node_report(self.settings.guard.report_file, list(self.guard.foreign),
+                              self.refused)
+        except OSError as exc:
+            self.get_logger().warning(f"cannot write the report file: {describe_os_error(exc)}")
 
 
 def main(argv: Sequence[str] | None = None, *, hard_exit: bool = False) -> int:

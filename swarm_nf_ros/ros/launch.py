@@ -24,7 +24,7 @@ from typing import TYPE_CHECKING, Any, Literal
 import yaml
 
 from swarm_nf_ros.config import ScenarioConfig
-from swarm_nf_ros.errors import SwarmNfError
+from swarm_nf_ros.errors import SwarmNfError, describe_os_error
 from swarm_nf_ros.ros.events import (
     EpisodeEnded,
     EpisodeRecord,
@@ -384,6 +384,7 @@ def _launch_processes(
 
     logs = opts.out_dir / "logs"
     logs.mkdir(parents=True, exist_ok=True)
+    failure: str | None = None
     params_file = opts.out_dir / "params.yaml"
     _write_params_file(opts, params_file)
     ros_args = ["--ros-args", "--params-file", str(params_file)]
@@ -408,9 +409,15 @@ def _launch_processes(
                     cmd, env=env, stdout=log, stderr=subprocess.STDOUT,
                     preexec_fn=_die_with_parent,
                 )
+        recorder = procs.get("recorder")
         while not stop.requested and procs["world"].poll() is None:
             monitor.spin_once(0.1)
-        deadline = time.monotonic() + _STOP_GRACE_S
+            if recorder is not None and recorder.poll() is not None and monitor.log.final is None:
+                # The recorder died mid-run (a full disk, say): the run is not recorded any
+                # more, so it stops now rather than go on unrecorded.
+                failure = _recorder_failure(logs / "recorder.log", recorder.returncode)
+                break
+        deadline = time.monotonic() + (0 if failure else _STOP_GRACE_S)
         while (not stop.requested and any(p.poll() is None for p in procs.values())
                and time.monotonic() < deadline):
             monitor.spin_once(0.1)
@@ -419,7 +426,7 @@ def _launch_processes(
         monitor.close(destroy=False)
     codes = {name: p.returncode for name, p in procs.items()}
     remove_stale_shm()  # what the children's hard exit left in /dev/shm
-    return _report(opts, monitor.log, codes, domain_id, t0, stop.requested)
+    return _report(opts, monitor.log, codes, domain_id, t0, stop.requested, failure)
 
 
 def _launch_in_process(opts: LaunchOptions, domain_id: int, stop: _StopRequest) -> int:
@@ -450,9 +457,20 @@ def _launch_in_process(opts: LaunchOptions, domain_id: int, stop: _StopRequest) 
     )
     monitor = _Monitor(domain_id, opts.scenario.experiment.episodes, opts.progress,
                        opts.scenario.name, run)
+    failure: str | None = None
+
+    def recorder_failed() -> bool:
+        return run.recorder is not None and run.recorder.error is not None and (
+            run.recorder.done.done() and not run.world.done.done())
+
     try:
-        spin_until(run.executor, lambda: stop.requested or run.finished())
-        if stop.requested:
+        spin_until(run.executor, lambda: stop.requested or run.finished() or recorder_failed())
+        if recorder_failed():
+            assert run.recorder is not None
+            failure = f"recorder: {run.recorder.error}; the run was stopped"
+            for agent in run.agents:
+                agent.on_shutdown()
+        elif stop.requested:
             for agent in run.agents:
                 agent.on_shutdown()
         else:
@@ -464,7 +482,7 @@ def _launch_in_process(opts: LaunchOptions, domain_id: int, stop: _StopRequest) 
              **{f"agent_{a.index}": 1 if a.error else 0 for a in run.agents}}
     if run.recorder is not None:
         codes["recorder"] = 1 if run.recorder.error else 0
-    return _report(opts, monitor.log, codes, domain_id, t0, stop.requested)
+    return _report(opts, monitor.log, codes, domain_id, t0, stop.requested, failure)
 
 
 @dataclass(frozen=True)
@@ -478,7 +496,7 @@ class RunReport:
     end: str
     """``finished``, ``aborted``, or ``none`` when the world announced neither."""
     error: str | None
-    """Why the world aborted the run."""
+    """Why the world aborted the run (or why the launcher stopped it: its recorder died)."""
     startup_s: float | None
     """From the launch to the first episode's start."""
     wall_s: float
@@ -526,6 +544,17 @@ def _guard_reports(
     return tuple(foreign), refused
 
 
+def _recorder_failure(log: Path, code: int | None) -> str:
+    """Why the recorder ended mid-run: the one line it printed, else its exit status."""
+    try:
+        lines = log.read_text(errors="replace").splitlines()
+    except OSError:
+        lines = []
+    said = [line.removeprefix("ERROR: ") for line in lines if line.startswith("ERROR: recorder: ")]
+    why = said[-1] if said else f"recorder failed ({_describe_exit(code)}); log: {log}"
+    return f"{why}; the run was stopped"
+
+
 def _report(
     opts: LaunchOptions,
     log: RunLog,
@@ -533,7 +562,9 @@ def _report(
     domain_id: int,
     t0: float,
     interrupted: bool,
+    failure: str | None = None,
 ) -> int:
+    """Write run.json and print the outcome; ``failure``: why the launcher stopped the run."""
     wall_s = round(time.monotonic() - t0, 3)
     foreign, refused = _guard_reports(opts, codes)
     final = log.final
@@ -543,7 +574,7 @@ def _report(
         domain_id=domain_id,
         episodes=tuple(log.records),
         end="none" if final is None else final.kind.value,
-        error=final.error if isinstance(final, RunAborted) else None,
+        error=final.error if isinstance(final, RunAborted) else failure,
         startup_s=None if log.first_step_at is None else round(log.first_step_at - t0, 3),
         wall_s=wall_s,
         steps_per_s=log.steps_per_s(),
@@ -552,7 +583,12 @@ def _report(
         foreign_publishers=foreign,
         refused=refused,
     )
-    write_run_report(opts.out_dir / "run.json", report)
+    try:
+        write_run_report(opts.out_dir / "run.json", report)
+    except OSError as exc:
+        print(f"ERROR: cannot write {opts.out_dir / 'run.json'}: {describe_os_error(exc)}",
+              file=sys.stderr)
+        return 1
     failed = {n: c for n, c in codes.items() if c != 0}
     steps = [r.steps for r in report.episodes]
     print(f"{len(steps)} episode(s) in {wall_s:.1f} s; last steps: {steps[-5:]}")
@@ -563,6 +599,9 @@ def _report(
     if interrupted:
         print("ERROR: interrupted; every node was stopped", file=sys.stderr)
         return 130
+    if failure is not None:  # the nodes stopped for it are in run.json's exit
+        print(f"ERROR: {failure}", file=sys.stderr)
+        return 1
     if report.error:
         print(f"ERROR: world: {report.error}", file=sys.stderr)
     for name, code in failed.items():

@@ -59,6 +59,7 @@ from swarm_nf_ros.ros.events import EventError, RunAborted, RunFinished
 from swarm_nf_ros.ros.guard import PublisherGuard
 from swarm_nf_ros.ros.params import RecorderSettings, read_recorder_settings
 from swarm_nf_ros.ros.policy import FOREIGN_PUBLISHERS_KEY, Foreign, PublisherPolicy
+from swarm_nf_ros.errors import SwarmNfError, describe_os_error
 from swarm_nf_ros.ros.runtime import node_main
 from swarm_nf_ros.ros.topics import (
     CLOCK,
@@ -221,14 +222,31 @@ class RecorderNode(Node):
             return
         batch.sort()
         clock = None
-        for received, _, topic, data in batch:
-            self.writer.write(topic, data, received)
-            if topic == CLOCK:
-                clock = data
-        self.writer.flush()
+        try:
+            for received, _, topic, data in batch:
+                self.writer.write(topic, data, received)
+                if topic == CLOCK:
+                    clock = data
+            self.writer.flush()
+        except (OSError, SwarmNfError) as exc:
+            self._fail(exc)
+            return
         self._last_message_at = time.monotonic()
         if clock is not None:
             self._progress.publish(convert.clock_msg(convert.clock_ns_from_cdr(clock)))
+
+    def _fail(self, exc: BaseException) -> None:
+        """The bag cannot be written (a full disk, say): stop recording, keep what is on disk,
+        and end with one line saying why and where (``swarm-nf run`` then stops the run)."""
+        folder = self.writer.folder
+        self.error = (f"cannot write the bag {folder}: {describe_os_error(exc)}; the partial "
+                      f"bag stays there (swarm-nf bag recover {folder} OUT makes a valid one)")
+        self.get_logger().error(self.error)
+        try:
+            self.writer.close()
+        except (OSError, SwarmNfError):
+            pass  # the disk is still full: the records written so far are what there is
+        self.done.set_result(None)
 
     def _on_lost(self, topic: str, status: Any) -> None:
         """DDS reports messages this reader never got (its writer no longer held them)."""
@@ -288,6 +306,7 @@ class RecorderNode(Node):
         """Finalise the bag (also on Ctrl-C and SIGTERM)."""
         if not self.done.done():
             self._drain()
+        if not self.done.done():
             if self.lost:
                 self.writer.set_custom(LOST_MESSAGES, json.dumps(self.lost))
                 self.error = (f"{sum(self.lost.values())} message(s) lost "
@@ -295,7 +314,11 @@ class RecorderNode(Node):
                               "the bag holds the rest")
             if self.guard.foreign:
                 self.writer.set_custom(FOREIGN_PUBLISHERS_KEY, json.dumps(list(self.guard.foreign)))
-            self.writer.close()
+            try:
+                self.writer.close()
+            except (OSError, SwarmNfError) as exc:
+                self._fail(exc)
+                return
             self.get_logger().info(f"closed {self.writer.folder}")
             self.done.set_result(None)
 

@@ -24,6 +24,7 @@ from rclpy.parameter import Parameter
 from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 
+from swarm_nf_ros.errors import describe_os_error
 from swarm_nf_ros.ros import convert
 from swarm_nf_ros.ros.events import EpisodeRecord, EpisodeStarted
 from swarm_nf_ros.ros.guard import PublisherGuard, write_node_report
@@ -178,7 +179,11 @@ class WorldNode(Node):
         self._write_report()
 
     def _write_report(self) -> None:
-        write_node_report(self.settings.guard.report_file, list(self.guard.foreign), self.refused)
+        try:
+            write_node_report(self.settings.guard.report_file, list(self.guard.foreign),
+                              self.refused)
+        except OSError as exc:
+            self.get_logger().warning(f"cannot write the report file: {describe_os_error(exc)}")
 
     def _on_foreign(self, foreign: Foreign) -> None:
         line = foreign.describe()
