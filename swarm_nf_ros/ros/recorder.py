@@ -11,8 +11,9 @@ executor callback per message, and in one process the recorder shares its execut
 lockstep nodes. Signals do not interrupt a batch: the node scripts stop on a flag, between
 callbacks (swarm_nf_ros.ros.runtime).
 
-After each batch holding /clock messages the recorder publishes the last of them on
-``/recorder/progress`` (not recorded), and a lockstep world holds its steps while it would run
+After each batch the recorder publishes on ``/recorder/progress`` (not recorded) the older of
+the newest /clock and the newest /swarm/poses it has written (both come every step, and one
+topic's reader can lag the other's), and a lockstep world holds its steps while it would run
 more than ``recorder_window`` steps ahead of it (swarm_nf_ros.ros.lockstep).
 
 DDS keeps what the recorder has received but not yet taken (up to :data:`RECORD_DEPTH` messages
@@ -183,6 +184,9 @@ class RecorderNode(Node):
         self.error: str | None = None
         self._ended_at: float | None = None
         self._last_message_at = time.monotonic()
+        self._newest: dict[str, bytes | None] = {CLOCK: None, POSES: None}
+        """The newest /clock and /swarm/poses written (CDR)."""
+        self._progress_ns = -1
         # The recorder keeps every message (DDS does not say who sent one) but names every
         # publisher the policy does not allow, in the log and in the bag's metadata.
         policy = PublisherPolicy(n)
@@ -221,19 +225,25 @@ class RecorderNode(Node):
         if not batch:
             return
         batch.sort()
-        clock = None
+        newest = self._newest
         try:
             for received, _, topic, data in batch:
                 self.writer.write(topic, data, received)
-                if topic == CLOCK:
-                    clock = data
+                if topic in newest:
+                    newest[topic] = data
             self.writer.flush()
         except (OSError, SwarmNfError) as exc:
             self._fail(exc)
             return
         self._last_message_at = time.monotonic()
-        if clock is not None:
-            self._progress.publish(convert.clock_msg(convert.clock_ns_from_cdr(clock)))
+        clock, poses = newest[CLOCK], newest[POSES]
+        if clock is not None and poses is not None:
+            # Both come every step, poses first: the world waits on the one that lags (their
+            # header stamps sit where /clock's does).
+            progress = min(convert.clock_ns_from_cdr(clock), convert.clock_ns_from_cdr(poses))
+            if progress > self._progress_ns:
+                self._progress_ns = progress
+                self._progress.publish(convert.clock_msg(progress))
 
     def _fail(self, exc: BaseException) -> None:
         """The bag cannot be written (a full disk, say): stop recording, keep what is on disk,
