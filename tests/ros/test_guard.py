@@ -67,6 +67,21 @@ class Rogue:
         rclpy.try_shutdown(context=self.context)
 
 
+def _wait_until_seen(domain_id, name, timeout_s=10.0):
+    """Until a fresh participant on ``domain_id`` sees the node ``name`` (discovery done)."""
+    context = Context()
+    rclpy.init(context=context, domain_id=domain_id)
+    try:
+        probe = Node("probe", context=context)
+        deadline = time.monotonic() + timeout_s
+        while name not in [n for n, _ in probe.get_node_names_and_namespaces()]:
+            assert time.monotonic() < deadline, f"{name} not seen within {timeout_s} s"
+            time.sleep(0.02)  # discovery runs in rmw's own threads; nothing to spin
+        probe.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=context)
+
+
 def _spy_actions(system):
     """(stamp, action) the lockstep took for agent 0, and what agent 0 itself sent."""
     world, agent = system.world, system.agents[0]
@@ -222,12 +237,17 @@ class Forger:
 def test_forged_poses_rewards_floods_and_a_fake_finished_change_nothing_and_are_counted(
     swarm_system, domain_id
 ):
-    episodes, seed, overrides = 3, 5, ["world.max_steps=150"]
+    episodes, seed, overrides = 3, 5, ["world.max_steps=120"]
     allow = {"allow_foreign_publishers": True}
+    # Under this traffic DDS now and then delivers a step's rewards seconds late (twice in 750
+    # steps, measured); the default action_timeout would count that as stay and change the run.
+    # What is tested is that nothing forged is learned from, so the world waits long enough.
+    world_params = {**allow, "action_timeout": 60.0}
     forger = Forger(domain_id, episodes)
     try:
+        _wait_until_seen(domain_id, "forger")  # so that it hears most of the run
         with swarm_system("paper-b-swarm", episodes=episodes, seed=seed, domain_id=domain_id,
-                          overrides=overrides, world_params=allow,
+                          overrides=overrides, world_params=world_params,
                           agent_params={0: allow, 1: allow}) as system:
             agent = system.agents[0]
             result = system.wait_finished(timeout_s=120)
@@ -236,7 +256,8 @@ def test_forged_poses_rewards_floods_and_a_fake_finished_change_nothing_and_are_
             foreign = list(system.world.guard.foreign)
     finally:
         forger.close()
-    assert result.error is None and forger.steps > 60, (result.error, forger.steps)
+    assert result.error is None and forger.steps > 200, (result.error, forger.steps)
+    assert all(e.timeouts == 0 for e in result.episodes)
     s = resolve("paper-b-swarm", None, [*overrides, f"experiment.seed={seed}"])
     env, headless = make_run(s, seed)
     assert [e.steps for e in result.episodes] == [run_episode(env, headless).steps
@@ -244,6 +265,6 @@ def test_forged_poses_rewards_floods_and_a_fake_finished_change_nothing_and_are_
     for (v, w), learner in zip(learners, headless):
         assert np.isfinite(v).all() and np.array_equal(v, learner.v)
         assert np.array_equal(w, learner.w)
-    assert refused[POSES] > 4 * 60 and refused[reward_topic(0)] > 2 * 60, refused
+    assert refused[POSES] > 4 * 200 and refused[reward_topic(0)] > 2 * 200, refused
     assert refused[EPISODE] >= 2, refused
     assert any("node 'forger'" in line for line in foreign), foreign
