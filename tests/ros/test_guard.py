@@ -239,9 +239,10 @@ def test_forged_poses_rewards_floods_and_a_fake_finished_change_nothing_and_are_
 ):
     episodes, seed, overrides = 3, 5, ["world.max_steps=120"]
     allow = {"allow_foreign_publishers": True}
-    # Under this traffic DDS now and then delivers a step's rewards seconds late (at one step in
-    # each of two 750-step runs); the default action_timeout would count that as stay and change the run.
-    # What is tested is that nothing forged is learned from, so the world waits long enough.
+    # Under this traffic DDS now and then delivers a step's rewards seconds late (at one step
+    # in each of two 750-step runs); the default action_timeout would count that as stay and
+    # change the run. What is tested is that nothing forged is learned from, so the world
+    # waits long enough.
     world_params = {**allow, "action_timeout": 60.0}
     forger = Forger(domain_id, episodes)
     try:
