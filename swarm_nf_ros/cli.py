@@ -53,7 +53,7 @@ def _writable_dir(path: Path) -> None:
     try:
         path.mkdir(parents=True, exist_ok=True)
         probe = path / ".write-test"
-        probe.write_text("")
+        probe.write_bytes(bytes(4096))  # an empty file fits even on a full disk
         probe.unlink()
     except OSError as exc:
         raise SwarmNfError(f"{path}: output folder is not writable ({exc.strerror or exc})") from None
@@ -124,10 +124,29 @@ def cmd_train(args: argparse.Namespace) -> int:
     return 0
 
 
+def _check_initial_learners(scenario: ScenarioConfig) -> None:
+    """``experiment.init_from`` (or a pretraining, refused) as the agents will read it, before
+    any node starts: a missing or corrupt learner is one line here, not one per agent process."""
+    from swarm_nf_ros.core.actor_critic import FuzzyActorCritic
+    from swarm_nf_ros.ros.params import initial_learner
+
+    for i in range(scenario.world.n_agents):
+        path = initial_learner(scenario, i)
+        if path:
+            FuzzyActorCritic.load(path, scenario.learner)
+
+
 def cmd_run(args: argparse.Namespace) -> int:
-    from swarm_nf_ros.ros.launch import LaunchOptions, launch
+    from swarm_nf_ros.ros.launch import (
+        LaunchOptions,
+        check_capacity,
+        launch,
+        memory_available_mib,
+    )
 
     scenario = _scenario(args)
+    check_capacity(scenario.world.n_agents, args.in_process, memory_available_mib())
+    _check_initial_learners(scenario)
     stamp = time.strftime("%Y%m%d-%H%M%S")
     out = Path(args.out) if args.out else Path("out") / f"run-{scenario.name}-{stamp}"
     if (out / "run.json").exists():
@@ -152,6 +171,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         bag_root=None if args.no_record else Path(args.bag_root),
         bag_name=args.bag_name or "",
         background_recorder=not args.foreground_recorder,
+        allow_foreign_publishers=args.allow_foreign_publishers,
     )
     code = launch(opts)
     if code == 0 and not args.no_eval:
@@ -353,6 +373,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="record at normal CPU priority (default, as processes: the recorder "
                    "runs in SCHED_IDLE once it has matched every topic, and the world waits "
                    "for it when it falls behind)")
+    p.add_argument("--allow-foreign-publishers", action="store_true",
+                   help="a node the publisher policy does not allow on a topic of the run is "
+                   "logged and counted in run.json instead of stopping the run "
+                   "(docs/security.md)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--no-eval", action="store_true",
                    help="skip the greedy evaluation of the saved learners after the run")

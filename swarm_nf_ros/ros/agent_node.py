@@ -13,6 +13,7 @@ import argparse
 import sys
 import time
 from collections.abc import Sequence
+from functools import partial
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -23,10 +24,13 @@ from rclpy.task import Future
 
 from swarm_nf_ros.core.actor_critic import FuzzyActorCritic
 from swarm_nf_ros.core.observation import input_size, observe
+from swarm_nf_ros.errors import ConfigError, describe_os_error
 from swarm_nf_ros.ros import convert
 from swarm_nf_ros.ros.events import EventError, RunAborted, RunFinished
+from swarm_nf_ros.ros.guard import PublisherGuard, write_node_report
 from swarm_nf_ros.ros.pairing import Paired, StampPairing
 from swarm_nf_ros.ros.params import AgentSettings, read_agent_settings
+from swarm_nf_ros.ros.policy import Foreign, PublisherPolicy
 from swarm_nf_ros.ros.runtime import node_main
 from swarm_nf_ros.ros.topics import (
     EPISODE,
@@ -36,12 +40,16 @@ from swarm_nf_ros.ros.topics import (
     Status,
     agent_name,
     agent_namespace,
+    input_qos,
+    reward_topic,
 )
 from swarm_nf_ros.seeding import agent_rng
 
 __all__ = ["AgentNode", "main"]
 
 _ACK_GRACE_S = 0.3
+_QUIET_S = 5.0
+"""After a ``finished`` before this agent's last episode: how long nothing more must come."""
 
 
 class AgentNode(Node):
@@ -55,6 +63,8 @@ class AgentNode(Node):
         parameter_overrides: Sequence[Parameter] | None = None,
         cli_args: Sequence[str] | None = None,
     ) -> None:
+        if index < 0:  # before it names a node: agent_-1 is no valid name
+            raise ConfigError(f"index: must be >= 0, got {index}")
         super().__init__(
             agent_name(index),
             namespace=agent_namespace(index),
@@ -72,14 +82,32 @@ class AgentNode(Node):
             self.learner = FuzzyActorCritic(
                 s.scenario.learner, input_size(s.scenario.learner.inputs), rng
             )
-        self.learner.learning = s.learning
+        self.learner.learning = s.learning and s.scenario.experiment.learning  # as train does
         self.index = index
         self.done: Future = Future()
         """Completes when the world announces the end of the run (result: the event kind)."""
         self.episodes_done = 0
         self._episode = 0
-        self._pairing: StampPairing[tuple[float, ...]] = StampPairing()
+        # Bounded above what the world can send an agent in one episode (world.max_steps
+        # steps): see swarm_nf_ros.ros.pairing.
+        cap = s.scenario.world.max_steps + 2
+        self._pairing: StampPairing[tuple[float, ...]] = StampPairing(
+            max_unpaired=cap + 8, horizon=cap, period_ns=s.step_period_ns)
         self._done_at: float | None = None
+        self._finished_at: float | None = None
+        self._last_heard = time.monotonic()
+        self.refused: dict[str, int] = {}
+        """Messages refused at the boundary, per topic (never learned from)."""
+        self._save_failed = False
+        self.error: str | None = None
+        """Why this agent stopped before the end of the run (a foreign publisher), or None."""
+        policy = PublisherPolicy(s.scenario.world.n_agents)
+        self.guard = PublisherGuard(
+            self, policy, policy.agent_reads(index),
+            allow=s.guard.allow_foreign_publishers, on_foreign=self._on_foreign,
+        )
+        self._reward_topic = reward_topic(index)
+        self._poses_sub: Any = None
 
         self._action_pub = self.create_publisher(TwistStamped, "action", STEP_QOS)
         self._diag_pub = (
@@ -87,13 +115,16 @@ class AgentNode(Node):
             if s.diagnostics
             else None
         )
-        self.create_subscription(Vector3Stamped, "reward", self._on_reward, STEP_QOS)
+        self._reward_sub = self.create_subscription(
+            Vector3Stamped, "reward", self._on_reward, input_qos(STEP_QOS))
         self._join_timer = None
         if s.recorder:
             self._join_timer = self.create_timer(0.01, self._join_poses)
         else:
             self._join_poses()
-        self.create_subscription(DiagnosticArray, EPISODE, self._on_event, EVENT_QOS)
+        self._event_sub = self.create_subscription(
+            DiagnosticArray, EPISODE, self._on_event, input_qos(EVENT_QOS))
+        self.create_timer(0.02, self._poll)
         self.get_logger().info(
             f"{s.scenario.name}: agent {index} of {s.scenario.world.n_agents}, seed {seed}, "
             f"learning {'on' if s.learning else 'off'}"
@@ -113,32 +144,105 @@ class AgentNode(Node):
                 return
             self._join_timer.cancel()
             self._join_timer = None
-        self.create_subscription(PoseArray, POSES, self._on_poses, STEP_QOS)
+        self._poses_sub = self.create_subscription(
+            PoseArray, POSES, self._on_poses, input_qos(STEP_QOS))
 
-    # --- messages in ------------------------------------------------------------------------
+    # --- messages in: each through the publisher guard ---------------------------------------
 
     def _on_poses(self, msg: PoseArray) -> None:
-        ns = convert.stamp_ns(msg.header.stamp)
-        poses = convert.poses_from_msg(msg)
-        if self.index >= len(poses):
-            self.get_logger().error(f"poses at {ns} ns hold {len(poses)} agents, I am {self.index}")
-            return
-        cfg = self.learner.config
-        self._learn(self._pairing.add_pose(ns, observe(cfg.inputs, cfg.neighbour_clip, poses,
-                                                       self.index)))
+        self.guard.admit(POSES, self._poses_sub.get_publisher_count(),
+                         partial(self._take_poses, msg))
 
     def _on_reward(self, msg: Vector3Stamped) -> None:
-        self._learn(self._pairing.add_reward(*convert.reward_from_msg(msg)))
+        self.guard.admit(self._reward_topic, self._reward_sub.get_publisher_count(),
+                         partial(self._take_reward, msg))
 
     def _on_event(self, msg: DiagnosticArray) -> None:
+        self.guard.admit(EPISODE, self._event_sub.get_publisher_count(),
+                         partial(self._take_event, msg))
+
+    def _on_foreign(self, foreign: Foreign) -> None:
+        line = foreign.describe()
+        if self.guard.allow:
+            self.get_logger().warning(f"tolerated (allow_foreign_publishers): {line}")
+            return
+        self.error = f"{line}; stopped (--allow-foreign-publishers tolerates it)"
+        self.get_logger().error(self.error)
+        if not self.done.done():
+            self._end("aborted")
+
+    def _poll(self) -> None:
+        self.guard.poll()
+        self._check_finished()
+
+    def _refuse(self, topic: str, why: str) -> None:
+        """A message that cannot be the world's: counted, logged (throttled), not learned from."""
+        self.refused[topic] = self.refused.get(topic, 0) + 1
+        self.get_logger().warning(f"refused {self.refused[topic]} message(s) on {topic}: {why}",
+                                  throttle_duration_sec=5.0)
+
+    def _count_pairing_refusals(self, topic: str, before: int, after: int) -> None:
+        if after > before:
+            self._refuse(topic, "stale, duplicate or too far ahead of the current step")
+
+    def _take_poses(self, msg: PoseArray) -> None:
+        self._last_heard = time.monotonic()
+        world = self.settings.scenario.world
+        try:
+            poses = convert.checked_poses(msg, world.n_agents, world.width, world.height)
+        except convert.MessageError as exc:
+            self._refuse(POSES, str(exc))
+            return
+        cfg = self.learner.config
+        pairing = self._pairing
+        before = pairing.refused_poses
+        steps = pairing.add_pose(convert.stamp_ns(msg.header.stamp),
+                                 observe(cfg.inputs, cfg.neighbour_clip, poses, self.index))
+        self._count_pairing_refusals(POSES, before, pairing.refused_poses)
+        self._learn(steps)
+
+    def _take_reward(self, msg: Vector3Stamped) -> None:
+        self._last_heard = time.monotonic()
+        try:
+            reward = convert.checked_reward(msg)
+        except convert.MessageError as exc:
+            self._refuse(self._reward_topic, str(exc))
+            return
+        pairing = self._pairing
+        before = pairing.refused_rewards
+        steps = pairing.add_reward(*reward)
+        self._count_pairing_refusals(self._reward_topic, before, pairing.refused_rewards)
+        self._learn(steps)
+
+    def _take_event(self, msg: DiagnosticArray) -> None:
         try:
             _, event = convert.event_from_msg(msg)
         except EventError as exc:
-            self.get_logger().warning(f"ignored episode event: {exc}", throttle_duration_sec=5.0)
+            self._refuse(EPISODE, str(exc))
             return
-        if isinstance(event, (RunFinished, RunAborted)) and not self.done.done():
-            self._save()
-            self.done.set_result(event.kind.value)
+        if isinstance(event, RunFinished):
+            # Believed once this agent has done every episode of the run; otherwise only once
+            # nothing more comes for _QUIET_S (a finished that is not the world's changes nothing
+            # while the run goes on).
+            if event.episodes != self.settings.scenario.experiment.episodes:
+                self._refuse(EPISODE, f"finished after {event.episodes} episodes, not "
+                             f"{self.settings.scenario.experiment.episodes}")
+            self._finished_at = time.monotonic()
+            self._check_finished()
+        elif isinstance(event, RunAborted) and not self.done.done():
+            self._end(event.kind.value)
+
+    def _check_finished(self) -> None:
+        if self._finished_at is None or self.done.done():
+            return
+        if self.episodes_done >= self.settings.scenario.experiment.episodes or (
+            time.monotonic() - max(self._finished_at, self._last_heard) > _QUIET_S
+        ):
+            self._end("finished")
+
+    def _end(self, kind: str) -> None:
+        self._save(last=True)
+        self.done.set_result(kind)
 
     # --- the learner ------------------------------------------------------------------------
 
@@ -160,6 +264,7 @@ class AgentNode(Node):
                 self._publish_diagnostics(step.ns)
                 self.episodes_done += 1
                 self._save()
+                self._check_finished()
 
     def _act(self, ns: int) -> None:
         action = self.learner.act(self.settings.greedy)
@@ -176,9 +281,6 @@ class AgentNode(Node):
             )
         )
 
-    error: str | None = None
-    """An agent never fails a run by itself; the world reports lost agents."""
-
     def ready_to_exit(self) -> bool:
         """A moment after the end, so that DDS acknowledges what this reader received and the
         world need not wait for a reader that is gone."""
@@ -188,11 +290,30 @@ class AgentNode(Node):
 
     def on_shutdown(self) -> None:
         """Ctrl-C or SIGTERM: keep what was learned."""
-        self._save()
+        self._save(last=True)
 
-    def _save(self) -> None:
-        if self.settings.checkpoint:
-            self.learner.save(self.settings.checkpoint)
+    def _save(self, last: bool = False) -> None:
+        """The checkpoint (and the report file). One that cannot be written (a full disk) is
+        one line naming the path and the errno; the learner stays in memory and is tried
+        again at the end (``last``), where a second failure fails the agent."""
+        path = self.settings.checkpoint
+        if path and (last or not self._save_failed):
+            try:
+                self.learner.save(path)
+                self._save_failed = False
+            except OSError as exc:
+                line = f"cannot save the learner to {path}: {describe_os_error(exc)}"
+                if last:
+                    self.error = f"{line}; it is lost"
+                    self.get_logger().error(self.error)
+                elif not self._save_failed:
+                    self.get_logger().error(f"{line}; kept in memory, tried again at the end")
+                self._save_failed = True
+        try:
+            write_node_report(self.settings.guard.report_file, list(self.guard.foreign),
+                              self.refused)
+        except OSError as exc:
+            self.get_logger().warning(f"cannot write the report file: {describe_os_error(exc)}")
 
 
 def main(argv: Sequence[str] | None = None, *, hard_exit: bool = False) -> int:

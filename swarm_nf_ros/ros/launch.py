@@ -24,7 +24,7 @@ from typing import TYPE_CHECKING, Any, Literal
 import yaml
 
 from swarm_nf_ros.config import ScenarioConfig
-from swarm_nf_ros.errors import SwarmNfError
+from swarm_nf_ros.errors import SwarmNfError, describe_os_error
 from swarm_nf_ros.ros.events import (
     EpisodeEnded,
     EpisodeRecord,
@@ -67,6 +67,69 @@ class LaunchOptions:
     bag_name: str = ""
     background_recorder: bool = True
     """As processes: the recorder runs in SCHED_IDLE once matched (its ``background``)."""
+    allow_foreign_publishers: bool = False
+    """A foreign publisher on a topic of the run is logged and counted instead of stopping it."""
+
+
+MAX_AGENTS = 64
+"""The most agents one ``swarm-nf run`` starts: a node process each (see :data:`NODE_MIB`)."""
+NODE_MIB = 85
+"""Memory one node process takes (measured: 80-83 MiB resident for a world, an agent or the
+recorder at the start of a paper-b-swarm run, plus a few shared-memory segments); a learner's
+rules add to it as it learns."""
+IN_PROCESS_NODE_MIB = 10
+"""What one more node on the shared executor of ``--in-process`` adds (an estimate)."""
+
+
+def memory_available_mib() -> float | None:
+    """Memory this process may still use, in MiB: the smaller of the machine's available memory
+    and the room left under the cgroup's limit (v2 or v1); None where neither can be read."""
+    values: list[float] = []
+    try:
+        with open("/proc/meminfo") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    values.append(int(line.split()[1]) / 1024)
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        with open("/proc/self/cgroup") as fh:
+            lines = fh.read().splitlines()
+    except OSError:
+        lines = []
+    for line in lines:
+        _, controllers, path = line.split(":", 2)
+        if controllers == "":  # v2
+            limit, usage = f"/sys/fs/cgroup{path}/memory.max", f"/sys/fs/cgroup{path}/memory.current"
+        elif "memory" in controllers.split(","):  # v1
+            base = f"/sys/fs/cgroup/memory{path}"
+            limit, usage = f"{base}/memory.limit_in_bytes", f"{base}/memory.usage_in_bytes"
+        else:
+            continue
+        try:
+            with open(limit) as fl, open(usage) as fu:
+                text = fl.read().strip()
+                if text != "max" and int(text) < 1 << 60:
+                    values.append((int(text) - int(fu.read().strip())) / 2**20)
+        except (OSError, ValueError):
+            continue
+    return min(values) if values else None
+
+
+def check_capacity(n_agents: int, in_process: bool, available_mib: float | None) -> None:
+    """Refuse (one line) a run of more than :data:`MAX_AGENTS` agents, or one whose nodes would
+    not fit into ``available_mib``, before anything starts."""
+    if n_agents > MAX_AGENTS:
+        raise SwarmNfError(
+            f"world.starts: {n_agents} agents; swarm-nf run starts at most {MAX_AGENTS} (a node "
+            f"process each, about {NODE_MIB} MiB); train headless for more")
+    nodes = n_agents + 2  # the world and the recorder
+    need = NODE_MIB + nodes * IN_PROCESS_NODE_MIB if in_process else nodes * NODE_MIB
+    if available_mib is not None and need > available_mib:
+        raise SwarmNfError(
+            f"{n_agents} agents need about {need} MiB ({nodes} nodes"
+            + (" in one process" if in_process else f" x {NODE_MIB} MiB")
+            + f"), only {available_mib:.0f} MiB are available")
 
 
 BUSY_CPU = 0.4
@@ -121,6 +184,30 @@ def _probe_domain(domain_id: int, wait_s: float) -> bool:
         rclpy.try_shutdown(context=context)
 
 
+def other_world(domain_id: int, wait_s: float = 0.6) -> str | None:
+    """A node named ``world`` already on ``domain_id`` (seen from this machine), by its fully
+    qualified name; None if none shows within ``wait_s``."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.node import Node
+
+    context = Context()
+    rclpy.init(context=context, domain_id=domain_id)
+    try:
+        node = Node("swarm_nf_domain_probe", context=context)
+        deadline = time.monotonic() + wait_s
+        while time.monotonic() < deadline:
+            time.sleep(0.05)  # discovery runs in rmw's own threads; nothing to spin here
+            for name, namespace in node.get_node_names_and_namespaces():
+                if name == "world":
+                    node.destroy_node()
+                    return f"{namespace.rstrip('/')}/{name}"
+        node.destroy_node()
+        return None
+    finally:
+        rclpy.try_shutdown(context=context)
+
+
 def pick_free_domain(rng: random.Random | None = None, wait_s: float = 0.3) -> int:
     """A domain id in 1..100 on which no node is seen."""
     rng = rng or random.Random()
@@ -139,7 +226,14 @@ def _shared_params(opts: LaunchOptions) -> dict[str, Any]:
         params["scenario"] = opts.scenario_name or opts.scenario.name
     if opts.overrides:
         params["overrides"] = list(opts.overrides)
+    if opts.allow_foreign_publishers:
+        params["allow_foreign_publishers"] = True
     return params
+
+
+def _report_file(opts: LaunchOptions, node: str) -> str:
+    """Where node ``node`` reports what its publisher guard saw (gathered into run.json)."""
+    return str((opts.out_dir / "logs" / f"{node}.guard.json").resolve())
 
 
 def _recorder_params(opts: LaunchOptions) -> dict[str, Any]:
@@ -155,9 +249,11 @@ def _write_params_file(opts: LaunchOptions, path: Path) -> None:
         shared["recorder"] = True  # the world and the agents wait for it
         doc["/recorder"] = {"ros__parameters": {
             **_recorder_params(opts), "background": opts.background_recorder}}
+    world.setdefault("report_file", _report_file(opts, "world"))
     doc["/world"] = {"ros__parameters": world}
     for i in range(opts.scenario.world.n_agents):
-        agent = {"checkpoint": str((opts.out_dir / "learners" / f"agent_{i}.npz").resolve())}
+        agent = {"checkpoint": str((opts.out_dir / "learners" / f"agent_{i}.npz").resolve()),
+                 "report_file": _report_file(opts, f"agent_{i}")}
         agent.update(opts.agent_params)
         doc[f"/agent_{i}/agent_{i}"] = {"ros__parameters": agent}
     doc = {k: v for k, v in doc.items() if v["ros__parameters"]}
@@ -288,6 +384,7 @@ def _launch_processes(
 
     logs = opts.out_dir / "logs"
     logs.mkdir(parents=True, exist_ok=True)
+    failure: str | None = None
     params_file = opts.out_dir / "params.yaml"
     _write_params_file(opts, params_file)
     ros_args = ["--ros-args", "--params-file", str(params_file)]
@@ -312,9 +409,15 @@ def _launch_processes(
                     cmd, env=env, stdout=log, stderr=subprocess.STDOUT,
                     preexec_fn=_die_with_parent,
                 )
+        recorder = procs.get("recorder")
         while not stop.requested and procs["world"].poll() is None:
             monitor.spin_once(0.1)
-        deadline = time.monotonic() + _STOP_GRACE_S
+            if recorder is not None and recorder.poll() is not None and monitor.log.final is None:
+                # The recorder died mid-run (a full disk, say): the run is not recorded any
+                # more, so it stops now rather than go on unrecorded.
+                failure = _recorder_failure(logs / "recorder.log", recorder.returncode)
+                break
+        deadline = time.monotonic() + (0 if failure else _STOP_GRACE_S)
         while (not stop.requested and any(p.poll() is None for p in procs.values())
                and time.monotonic() < deadline):
             monitor.spin_once(0.1)
@@ -323,7 +426,7 @@ def _launch_processes(
         monitor.close(destroy=False)
     codes = {name: p.returncode for name, p in procs.items()}
     remove_stale_shm()  # what the children's hard exit left in /dev/shm
-    return _report(opts, monitor.log, codes, domain_id, t0, stop.requested)
+    return _report(opts, monitor.log, codes, domain_id, t0, stop.requested, failure)
 
 
 def _launch_in_process(opts: LaunchOptions, domain_id: int, stop: _StopRequest) -> int:
@@ -337,24 +440,37 @@ def _launch_in_process(opts: LaunchOptions, domain_id: int, stop: _StopRequest) 
 
     agent_params = {
         i: as_params({"checkpoint": str(opts.out_dir / "learners" / f"agent_{i}.npz"),
-                      **opts.agent_params})
+                      "report_file": _report_file(opts, f"agent_{i}"), **opts.agent_params})
         for i in range(opts.scenario.world.n_agents)
     }
+    (opts.out_dir / "logs").mkdir(parents=True, exist_ok=True)
     t0 = time.monotonic()
     shared = _shared_params(opts)
     if opts.bag_root is not None:
         shared["recorder"] = True  # the world and the agents wait for it
     run = run_in_process(
         as_params(shared), domain_id=domain_id,
-        agent_params=agent_params, world_params=as_params(dict(opts.world_params)),
+        agent_params=agent_params,
+        world_params=as_params({"report_file": _report_file(opts, "world"), **opts.world_params}),
         recorder_params=None if opts.bag_root is None else as_params(
             {**_recorder_params(opts), "writer_process": True}),
     )
     monitor = _Monitor(domain_id, opts.scenario.experiment.episodes, opts.progress,
                        opts.scenario.name, run)
+    failure: str | None = None
+
+    def recorder_failed() -> bool:
+        return run.recorder is not None and run.recorder.error is not None and (
+            run.recorder.done.done() and not run.world.done.done())
+
     try:
-        spin_until(run.executor, lambda: stop.requested or run.finished())
-        if stop.requested:
+        spin_until(run.executor, lambda: stop.requested or run.finished() or recorder_failed())
+        if recorder_failed():
+            assert run.recorder is not None
+            failure = f"recorder: {run.recorder.error}; the run was stopped"
+            for agent in run.agents:
+                agent.on_shutdown()
+        elif stop.requested:
             for agent in run.agents:
                 agent.on_shutdown()
         else:
@@ -363,10 +479,10 @@ def _launch_in_process(opts: LaunchOptions, domain_id: int, stop: _StopRequest) 
         monitor.close()
         run.close()
     codes = {"world": 1 if run.world.error else 0,
-             **{f"agent_{a.index}": 0 for a in run.agents}}
+             **{f"agent_{a.index}": 1 if a.error else 0 for a in run.agents}}
     if run.recorder is not None:
         codes["recorder"] = 1 if run.recorder.error else 0
-    return _report(opts, monitor.log, codes, domain_id, t0, stop.requested)
+    return _report(opts, monitor.log, codes, domain_id, t0, stop.requested, failure)
 
 
 @dataclass(frozen=True)
@@ -380,7 +496,7 @@ class RunReport:
     end: str
     """``finished``, ``aborted``, or ``none`` when the world announced neither."""
     error: str | None
-    """Why the world aborted the run."""
+    """Why the world aborted the run (or why the launcher stopped it: its recorder died)."""
     startup_s: float | None
     """From the launch to the first episode's start."""
     wall_s: float
@@ -389,17 +505,54 @@ class RunReport:
     exit: Mapping[str, int | None]
     """Each node's exit status (negative: killed by that signal; None: never ended)."""
     bag: str | None
+    foreign_publishers: tuple[str, ...] = ()
+    """Every foreign publisher a node saw (with ``--allow-foreign-publishers`` the run went on)."""
+    refused: Mapping[str, Mapping[str, int]] = field(default_factory=dict)
+    """Per node, the messages it refused per topic (content checks at the boundary)."""
 
     def as_json(self) -> dict[str, Any]:
         episodes = [{"episode": r.episode, "steps": r.steps, "capped": r.capped,
                      "timeouts": r.timeouts} for r in self.episodes]
         return {**{f.name: getattr(self, f.name) for f in dataclasses.fields(self)},
-                "episodes": episodes, "exit": dict(self.exit)}
+                "episodes": episodes, "exit": dict(self.exit),
+                "foreign_publishers": list(self.foreign_publishers),
+                "refused": {k: dict(v) for k, v in self.refused.items()}}
 
 
 def write_run_report(path: Path, report: RunReport) -> None:
     """Write ``run.json``."""
     path.write_text(json.dumps(report.as_json(), indent=1))
+
+
+def _guard_reports(
+    opts: LaunchOptions, nodes: Mapping[str, int | None]
+) -> tuple[tuple[str, ...], dict[str, dict[str, int]]]:
+    """What every node's publisher guard reported (``logs/<node>.guard.json``): the foreign
+    publishers, each once, and the refused messages per node and topic."""
+    foreign: dict[str, None] = {}
+    refused: dict[str, dict[str, int]] = {}
+    for node in nodes:
+        try:
+            data = json.loads(Path(_report_file(opts, node)).read_text())
+        except (OSError, ValueError):
+            continue
+        for line in data.get("foreign_publishers", []):
+            foreign[str(line)] = None
+        counts = {str(k): int(v) for k, v in data.get("refused", {}).items() if v}
+        if counts:
+            refused[node] = counts
+    return tuple(foreign), refused
+
+
+def _recorder_failure(log: Path, code: int | None) -> str:
+    """Why the recorder ended mid-run: the one line it printed, else its exit status."""
+    try:
+        lines = log.read_text(errors="replace").splitlines()
+    except OSError:
+        lines = []
+    said = [line.removeprefix("ERROR: ") for line in lines if line.startswith("ERROR: recorder: ")]
+    why = said[-1] if said else f"recorder failed ({_describe_exit(code)}); log: {log}"
+    return f"{why}; the run was stopped"
 
 
 def _report(
@@ -409,8 +562,11 @@ def _report(
     domain_id: int,
     t0: float,
     interrupted: bool,
+    failure: str | None = None,
 ) -> int:
+    """Write run.json and print the outcome; ``failure``: why the launcher stopped the run."""
     wall_s = round(time.monotonic() - t0, 3)
+    foreign, refused = _guard_reports(opts, codes)
     final = log.final
     report = RunReport(
         scenario=opts.scenario.name,
@@ -418,21 +574,34 @@ def _report(
         domain_id=domain_id,
         episodes=tuple(log.records),
         end="none" if final is None else final.kind.value,
-        error=final.error if isinstance(final, RunAborted) else None,
+        error=final.error if isinstance(final, RunAborted) else failure,
         startup_s=None if log.first_step_at is None else round(log.first_step_at - t0, 3),
         wall_s=wall_s,
         steps_per_s=log.steps_per_s(),
         exit=dict(codes),
         bag=None if opts.bag_root is None else str(opts.bag_root / opts.bag_name),
+        foreign_publishers=foreign,
+        refused=refused,
     )
-    write_run_report(opts.out_dir / "run.json", report)
+    try:
+        write_run_report(opts.out_dir / "run.json", report)
+    except OSError as exc:
+        print(f"ERROR: cannot write {opts.out_dir / 'run.json'}: {describe_os_error(exc)}",
+              file=sys.stderr)
+        return 1
     failed = {n: c for n, c in codes.items() if c != 0}
     steps = [r.steps for r in report.episodes]
     print(f"{len(steps)} episode(s) in {wall_s:.1f} s; last steps: {steps[-5:]}")
     print(f"wrote {opts.out_dir / 'run.json'}" + (f"; bag {report.bag}" if report.bag else ""))
+    if foreign and opts.allow_foreign_publishers:
+        print(f"tolerated {len(foreign)} foreign publisher(s) (--allow-foreign-publishers): "
+              f"{foreign[0]}" + (" ..." if len(foreign) > 1 else ""))
     if interrupted:
         print("ERROR: interrupted; every node was stopped", file=sys.stderr)
         return 130
+    if failure is not None:  # the nodes stopped for it are in run.json's exit
+        print(f"ERROR: {failure}", file=sys.stderr)
+        return 1
     if report.error:
         print(f"ERROR: world: {report.error}", file=sys.stderr)
     for name, code in failed.items():
@@ -443,8 +612,10 @@ def _report(
 
 def launch(opts: LaunchOptions) -> int:
     """Run the nodes; 0 when every node finished cleanly."""
-    from swarm_nf_ros.ros.runtime import use_fast_discovery
+    from swarm_nf_ros.ros.runtime import remove_stale_shm, use_fast_discovery
 
+    check_capacity(opts.scenario.world.n_agents, opts.in_process, memory_available_mib())
+    remove_stale_shm()  # what earlier runs' processes left in /dev/shm (their port files too)
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     use_fast_discovery()
     env = dict(os.environ)
@@ -458,6 +629,11 @@ def launch(opts: LaunchOptions) -> int:
                 f"ROS_DOMAIN_ID: {domain_id} is out of range (0-{MAX_DOMAIN_ID}: DDS derives its "
                 "ports from it)"
             )
+        world = other_world(domain_id)
+        if world is not None:
+            raise SwarmNfError(
+                f"ROS_DOMAIN_ID={domain_id}: another run's world ({world}) is already on this "
+                "domain; give this run another ROS_DOMAIN_ID")
     else:
         domain_id = pick_free_domain()
     env["ROS_DOMAIN_ID"] = str(domain_id)

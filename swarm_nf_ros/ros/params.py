@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType
@@ -20,8 +21,10 @@ from swarm_nf_ros.scenarios import resolve
 
 __all__ = [
     "AgentSettings",
+    "GuardSettings",
     "RecorderSettings",
     "WorldSettings",
+    "initial_learner",
     "read_agent_settings",
     "read_recorder_settings",
     "read_world_settings",
@@ -34,10 +37,18 @@ _SCENARIO_PARAMS: dict[str, tuple[Any, str]] = {
     "overrides": (Parameter.Type.STRING_ARRAY, "section.key=value overrides, as `train --set`"),
     "episodes": (0, "episodes to run; 0 takes the scenario's experiment.episodes"),
     "seed": (-1, "run seed; -1 takes the scenario's experiment.seed"),
+    "step_period": (0.1, "sim seconds one step advances /clock (every node of a run must "
+                    "agree: an agent refuses stamps far ahead of its current step)"),
+}
+_GUARD_PARAMS: dict[str, tuple[Any, str]] = {
+    "allow_foreign_publishers": (False, "a publisher the publisher policy does not allow on a "
+                                 "topic this node reads is logged and counted instead of "
+                                 "stopping the run (docs/security.md)"),
+    "report_file": ("", "at the end, write the foreign publishers seen and the messages "
+                    "refused per topic here (JSON); empty: nowhere"),
 }
 _WORLD_PARAMS: dict[str, tuple[Any, str]] = {
     "mode": ("lockstep", "lockstep: step when every action for the step is in; realtime: rate_hz"),
-    "step_period": (0.1, "sim seconds one step advances /clock"),
     "rate_hz": (10.0, "steps per wall second in realtime mode"),
     "action_timeout": (5.0, "wall seconds to wait for an action before it counts as stay"),
     "start_timeout": (30.0, "wall seconds to wait for every agent to be matched on every topic"),
@@ -69,10 +80,19 @@ _RECORDER_PARAMS: dict[str, tuple[Any, str]] = {
 
 
 @dataclass(frozen=True)
+class GuardSettings:
+    """What a node does about foreign publishers and where it reports them."""
+
+    allow_foreign_publishers: bool = False
+    report_file: str = ""
+
+
+@dataclass(frozen=True)
 class WorldSettings:
     scenario: ScenarioConfig
     lockstep: LockstepConfig
     """How the world steps (mode, timeouts, the recorder window)."""
+    guard: GuardSettings = GuardSettings()
 
 
 @dataclass(frozen=True)
@@ -84,6 +104,7 @@ class RecorderSettings:
     """Empty: ``<scenario>-<time>``."""
     background: bool
     writer_process: bool
+    guard: GuardSettings = GuardSettings()
 
 
 @dataclass(frozen=True)
@@ -96,6 +117,8 @@ class AgentSettings:
     resume_from: str
     diagnostics: bool
     recorder: bool
+    guard: GuardSettings = GuardSettings()
+    step_period_ns: int = 100_000_000
 
 
 def _declare(node: Node, params: dict[str, tuple[Any, str]]) -> dict[str, Any]:
@@ -131,13 +154,17 @@ def _scenario(values: dict[str, Any]) -> ScenarioConfig:
     )
 
 
+def _guard(values: dict[str, Any]) -> GuardSettings:
+    return GuardSettings(values["allow_foreign_publishers"], values["report_file"])
+
+
 def _positive(name: str, value: float) -> None:
     if not (math.isfinite(value) and value > 0):
         raise ConfigError(f"parameter {name}: must be a number > 0, got {value!r}")
 
 
 def read_world_settings(node: Node) -> WorldSettings:
-    values = _declare(node, {**_SCENARIO_PARAMS, **_WORLD_PARAMS})
+    values = _declare(node, {**_SCENARIO_PARAMS, **_GUARD_PARAMS, **_WORLD_PARAMS})
     scenario = _scenario(values)
     _positive("step_period", values["step_period"])
     try:
@@ -154,27 +181,49 @@ def read_world_settings(node: Node) -> WorldSettings:
         )
     except ConfigError as exc:  # its fields are named as the parameters are
         raise ConfigError(f"parameter {exc}") from None
-    return WorldSettings(scenario=scenario, lockstep=lockstep)
+    return WorldSettings(scenario=scenario, lockstep=lockstep, guard=_guard(values))
 
 
 def read_recorder_settings(node: Node) -> RecorderSettings:
-    values = _declare(node, {**_SCENARIO_PARAMS, **_RECORDER_PARAMS})
+    values = _declare(node, {**_SCENARIO_PARAMS, **_GUARD_PARAMS, **_RECORDER_PARAMS})
     return RecorderSettings(
         scenario=_scenario(values),
         bag_root=values["bag_root"],
         bag_name=values["bag_name"],
         background=values["background"],
         writer_process=values["writer_process"],
+        guard=_guard(values),
     )
+
+
+def initial_learner(scenario: ScenarioConfig, index: int, resume_from: str = "") -> str:
+    """The learner file agent ``index`` starts from ("" for a fresh one), as ``swarm-nf
+    train`` chooses it for run 0: ``resume_from``, else ``experiment.init_from``'s
+    ``run_0/agent_<i>.npz``. A pretraining (``experiment.pretrain``, paper-d's) is not run
+    through ROS: refused (:class:`ConfigError`) unless a learner is given."""
+    from swarm_nf_ros.train import learner_path
+
+    exp = scenario.experiment
+    if resume_from:
+        return resume_from
+    if exp.init_from is not None:
+        return str(learner_path(Path(exp.init_from), 0, index))
+    if exp.pretrain is not None:
+        raise ConfigError(
+            f"experiment.pretrain: {scenario.name} starts from {exp.pretrain}'s learners, and "
+            f"swarm-nf run does not pretrain: train them (swarm-nf train --scenario "
+            f"{exp.pretrain} --runs 1 --out DIR) and add --set experiment.init_from=DIR/learners")
+    return ""
 
 
 def read_agent_settings(node: Node, index: int) -> AgentSettings:
     """``index`` names the node (agent_<i>), so it is given before any parameter is read."""
-    values = _declare(node, {**_SCENARIO_PARAMS, **_AGENT_PARAMS})
+    values = _declare(node, {**_SCENARIO_PARAMS, **_GUARD_PARAMS, **_AGENT_PARAMS})
     scenario = _scenario(values)
     n = scenario.world.n_agents
     if not 0 <= index < n:
         raise ConfigError(f"index: must be 0..{n - 1} for {scenario.name}, got {index}")
+    _positive("step_period", values["step_period"])
     if values["temperature"] < 0 or not math.isfinite(values["temperature"]):
         raise ConfigError(f"parameter temperature: must be >= 0, got {values['temperature']!r}")
     if values["temperature"] > 0:
@@ -185,7 +234,9 @@ def read_agent_settings(node: Node, index: int) -> AgentSettings:
         learning=values["learning"],
         greedy=values["greedy"],
         checkpoint=values["checkpoint"],
-        resume_from=values["resume_from"],
+        resume_from=initial_learner(scenario, index, values["resume_from"]),
         diagnostics=values["diagnostics"],
         recorder=values["recorder"],
+        guard=_guard(values),
+        step_period_ns=round(values["step_period"] * 1e9),
     )

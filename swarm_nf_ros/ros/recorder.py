@@ -11,8 +11,9 @@ executor callback per message, and in one process the recorder shares its execut
 lockstep nodes. Signals do not interrupt a batch: the node scripts stop on a flag, between
 callbacks (swarm_nf_ros.ros.runtime).
 
-After each batch holding /clock messages the recorder publishes the last of them on
-``/recorder/progress`` (not recorded), and a lockstep world holds its steps while it would run
+After each batch the recorder publishes on ``/recorder/progress`` (not recorded) the older of
+the newest /clock and the newest /swarm/poses it has written (both come every step, and one
+topic's reader can lag the other's), and a lockstep world holds its steps while it would run
 more than ``recorder_window`` steps ahead of it (swarm_nf_ros.ros.lockstep).
 
 DDS keeps what the recorder has received but not yet taken (up to :data:`RECORD_DEPTH` messages
@@ -56,7 +57,10 @@ from swarm_nf_ros.bag.writer import BagSink, BagWriter, QosSpec
 from swarm_nf_ros.bag.writer_process import BagWriterProcess
 from swarm_nf_ros.ros import convert
 from swarm_nf_ros.ros.events import EventError, RunAborted, RunFinished
+from swarm_nf_ros.ros.guard import PublisherGuard
 from swarm_nf_ros.ros.params import RecorderSettings, read_recorder_settings
+from swarm_nf_ros.ros.policy import FOREIGN_PUBLISHERS_KEY, Foreign, PublisherPolicy
+from swarm_nf_ros.errors import SwarmNfError, describe_os_error
 from swarm_nf_ros.ros.runtime import node_main
 from swarm_nf_ros.ros.topics import (
     CLOCK,
@@ -180,6 +184,14 @@ class RecorderNode(Node):
         self.error: str | None = None
         self._ended_at: float | None = None
         self._last_message_at = time.monotonic()
+        self._newest: dict[str, bytes | None] = {CLOCK: None, POSES: None}
+        """The newest /clock and /swarm/poses written (CDR)."""
+        self._progress_ns = -1
+        # The recorder keeps every message (DDS does not say who sent one) but names every
+        # publisher the policy does not allow, in the log and in the bag's metadata.
+        policy = PublisherPolicy(n)
+        self.guard = PublisherGuard(self, policy, [t for t, _, _ in system_topics(n)],
+                                    allow=True, on_foreign=self._on_foreign)
         self._join_timer = self.create_timer(0.01, self._join_poses)
         self.create_timer(DRAIN_PERIOD_S, self._drain)
         self.create_timer(0.05, self._check_end)
@@ -213,15 +225,38 @@ class RecorderNode(Node):
         if not batch:
             return
         batch.sort()
-        clock = None
-        for received, _, topic, data in batch:
-            self.writer.write(topic, data, received)
-            if topic == CLOCK:
-                clock = data
-        self.writer.flush()
+        newest = self._newest
+        try:
+            for received, _, topic, data in batch:
+                self.writer.write(topic, data, received)
+                if topic in newest:
+                    newest[topic] = data
+            self.writer.flush()
+        except (OSError, SwarmNfError) as exc:
+            self._fail(exc)
+            return
         self._last_message_at = time.monotonic()
-        if clock is not None:
-            self._progress.publish(convert.clock_msg(convert.clock_ns_from_cdr(clock)))
+        clock, poses = newest[CLOCK], newest[POSES]
+        if clock is not None and poses is not None:
+            # Both come every step, poses first: the world waits on the one that lags (their
+            # header stamps sit where /clock's does).
+            progress = min(convert.clock_ns_from_cdr(clock), convert.clock_ns_from_cdr(poses))
+            if progress > self._progress_ns:
+                self._progress_ns = progress
+                self._progress.publish(convert.clock_msg(progress))
+
+    def _fail(self, exc: BaseException) -> None:
+        """The bag cannot be written (a full disk, say): stop recording, keep what is on disk,
+        and end with one line saying why and where (``swarm-nf run`` then stops the run)."""
+        folder = self.writer.folder
+        self.error = (f"cannot write the bag {folder}: {describe_os_error(exc)}; the partial "
+                      f"bag stays there (swarm-nf bag recover {folder} OUT makes a valid one)")
+        self.get_logger().error(self.error)
+        try:
+            self.writer.close()
+        except (OSError, SwarmNfError):
+            pass  # the disk is still full: the records written so far are what there is
+        self.done.set_result(None)
 
     def _on_lost(self, topic: str, status: Any) -> None:
         """DDS reports messages this reader never got (its writer no longer held them)."""
@@ -261,7 +296,12 @@ class RecorderNode(Node):
         if isinstance(event, (RunFinished, RunAborted)) and self._ended_at is None:
             self._ended_at = time.monotonic()
 
+    def _on_foreign(self, foreign: Foreign) -> None:
+        self.get_logger().warning(f"recording a topic with a foreign publisher: "
+                                  f"{foreign.describe()}")
+
     def _check_end(self) -> None:
+        self.guard.poll()
         # Once nothing has come for a moment after the last event: the messages of the last
         # steps may still be on their way, or waiting for a recorder that fell behind.
         if self._ended_at is None:
@@ -276,12 +316,19 @@ class RecorderNode(Node):
         """Finalise the bag (also on Ctrl-C and SIGTERM)."""
         if not self.done.done():
             self._drain()
+        if not self.done.done():
             if self.lost:
                 self.writer.set_custom(LOST_MESSAGES, json.dumps(self.lost))
                 self.error = (f"{sum(self.lost.values())} message(s) lost "
                               f"({', '.join(f'{t}: {n}' for t, n in self.lost.items())}); "
                               "the bag holds the rest")
-            self.writer.close()
+            if self.guard.foreign:
+                self.writer.set_custom(FOREIGN_PUBLISHERS_KEY, json.dumps(list(self.guard.foreign)))
+            try:
+                self.writer.close()
+            except (OSError, SwarmNfError) as exc:
+                self._fail(exc)
+                return
             self.get_logger().info(f"closed {self.writer.folder}")
             self.done.set_result(None)
 
