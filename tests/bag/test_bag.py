@@ -48,7 +48,7 @@ def test_writer_output_reads_back_with_rosbags_and_mcap_ros2(tmp_path):
         summary = mcap.get_summary()
         (schema,) = summary.schemas.values()
         assert schema.name == CLOCK and schema.encoding == "ros2msg"
-        assert b"MSG: builtin_interfaces/msg/Time" in schema.data
+        assert b"\nMSG: builtin_interfaces/Time\n" in schema.data
         (channel,) = summary.channels.values()
         assert channel.message_encoding == "cdr"
         assert channel.metadata["topic_type_hash"].startswith("RIHS01_")
