@@ -15,6 +15,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from swarm_nf_ros.bag.mcap_file import COMPRESSIONS
 from swarm_nf_ros.config import ScenarioConfig
 from swarm_nf_ros.errors import SwarmNfError
 from swarm_nf_ros.results import read_results
@@ -126,6 +127,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         bag_root=None if args.no_record else Path(args.bag_root),
         bag_name=args.bag_name or "",
         background_recorder=not args.foreground_recorder,
+        recorder_params={"bag_compression": args.bag_compression},
     )
     code = launch(opts)
     if code == 0 and not args.no_eval:
@@ -315,6 +317,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--bag-root", default="msg_bags", metavar="DIR",
                    help="folder of the bags (default msg_bags)")
     p.add_argument("--bag-name", metavar="NAME", help="bag name (default <scenario>-<time>)")
+    p.add_argument("--bag-compression", choices=COMPRESSIONS, default=COMPRESSIONS[0],
+                   help="chunk compression of the bag, done by the recorder's process "
+                   "(default zstd, as rosbag2's MCAP writer)")
     p.add_argument("--foreground-recorder", action="store_true",
                    help="record at normal CPU priority (default, as processes: the recorder "
                    "runs in SCHED_IDLE once it has matched every topic, and the world waits "

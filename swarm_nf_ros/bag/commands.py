@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
-from swarm_nf_ros.bag.reader import BagReader, decoded, recover
+from swarm_nf_ros.bag.reader import DAMAGE, BagReader, decoded, recover
 from swarm_nf_ros.ros.events import (
     EpisodeEnded,
     EpisodeRecord,
@@ -69,6 +69,7 @@ def info(path: Path) -> tuple[str, list[str]]:
         f"Files:             {reader.mcap_path.name}",
         f"Bag size:          {size / 1024:.1f} KiB",
         f"Storage id:        {meta.get('storage_identifier', 'mcap')}",
+        f"Compression:       {_compression(reader)}",
         f"ROS Distro:        {meta.get('ros_distro', 'unknown')}",
         f"Duration:          {(end - start) / 1e9:.3f}s",
         f"Start:             {_when(start)} ({start / 1e9:.9f})",
@@ -91,6 +92,46 @@ def info(path: Path) -> tuple[str, list[str]]:
         lines.append(f"Lost messages:     {sum(lost.values())} ({per_topic}): the recorder fell "
                      "behind and DDS no longer held them")
     return "\n".join(lines), reader.damage
+
+
+def _compression(reader: BagReader) -> str:
+    """The chunks' compression and how much it saves, e.g. ``zstd (chunks: 9.1 MiB of
+    messages in 1.2 MiB, 7.6x)``; from the summary's chunk indexes, or, in a file without
+    them, from the chunks on disk."""
+    from mcap.reader import make_reader
+    from mcap.records import Chunk
+    from mcap.stream_reader import StreamReader
+
+    chunks: list[tuple[str, int, int]] = []
+    with open(reader.mcap_path, "rb") as fh:
+        summary = None
+        if not reader.damage:
+            try:
+                summary = make_reader(fh).get_summary()
+            except DAMAGE:
+                summary = None
+        if summary is not None:
+            chunks = [(c.compression, c.compressed_size, c.uncompressed_size)
+                      for c in summary.chunk_indexes]
+        else:
+            fh.seek(0)
+            try:
+                for record in StreamReader(fh, skip_magic=False, emit_chunks=True).records:
+                    if isinstance(record, Chunk):
+                        chunks.append((record.compression, len(record.data),
+                                       record.uncompressed_size))
+            except DAMAGE:
+                pass
+    if not chunks:
+        return "none (no chunks)"
+    names = sorted({c[0] or "none" for c in chunks})
+    packed, raw = sum(c[1] for c in chunks), sum(c[2] for c in chunks)
+    ratio = f", {raw / packed:.1f}x" if packed else ""
+    return f"{'+'.join(names)} (chunks: {_size(raw)} of messages in {_size(packed)}{ratio})"
+
+
+def _size(n: int) -> str:
+    return f"{n / 2**20:.1f} MiB" if n >= 2**20 else f"{n / 1024:.1f} KiB"
 
 
 def _from_summary(

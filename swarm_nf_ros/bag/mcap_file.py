@@ -1,6 +1,6 @@
-"""A lean MCAP file writer: chunked, uncompressed, indexed, with a summary section.
+"""A lean MCAP file writer: chunked, compressed (zstd, lz4) or not, indexed, with a summary.
 
-It writes the records ``mcap.writer.Writer`` writes for an uncompressed chunked file, following
+It writes the records ``mcap.writer.Writer`` writes for a chunked file, following
 https://mcap.dev/spec: Header; Schema, Channel and Metadata records; Chunks of Message records,
 each followed by its Message Index records; Data End; a summary of Schemas, Channels,
 Statistics, Chunk Indexes and Metadata Indexes with Summary Offsets; Footer. It exists because
@@ -13,6 +13,11 @@ Unlike the library, it writes schemas and channels as top-level records as soon 
 added (before any chunk that uses them, so a file cut short keeps them) and a data section CRC.
 A chunk goes to the OS as soon as it is full (:data:`CHUNK_SIZE` bytes); a SIGKILL loses at most
 the chunk being filled.
+
+Chunks are compressed as the ``mcap`` C++ writer that rosbag2 uses compresses them by default:
+``zstd`` at its "Default" level (zstd level 1), or ``lz4`` (the LZ4 frame format the MCAP
+specification names), or not at all (``none``). The writer runs in the recorder's process or in
+its writer child, never in the lockstep nodes.
 """
 
 from __future__ import annotations
@@ -22,9 +27,16 @@ import sys
 import zlib
 from array import array
 from collections.abc import Mapping
-from typing import BinaryIO
+from collections.abc import Callable
+from typing import BinaryIO, Literal, get_args
 
-__all__ = ["CHUNK_SIZE", "MAGIC", "McapFile"]
+__all__ = ["CHUNK_SIZE", "COMPRESSIONS", "MAGIC", "Compression", "McapFile"]
+
+Compression = Literal["zstd", "lz4", "none"]
+COMPRESSIONS: tuple[str, ...] = get_args(Compression)
+"""The chunk compressions, the first the default (rosbag2's MCAP writer's)."""
+ZSTD_LEVEL = 1
+"""The ``mcap`` C++ library's ``CompressionLevel::Default`` for zstd."""
 
 MAGIC = b"\x89MCAP0\r\n"
 CHUNK_SIZE = 64 * 1024
@@ -73,7 +85,21 @@ def _record(opcode: int, body: bytes) -> bytes:
 class McapFile:
     """Write one MCAP file to ``stream`` (opened for binary writing, positioned at 0)."""
 
-    def __init__(self, stream: BinaryIO, *, profile: str, library: str) -> None:
+    def __init__(self, stream: BinaryIO, *, profile: str, library: str,
+                 compression: Compression = "none") -> None:
+        if compression not in COMPRESSIONS:
+            raise ValueError(f"chunk compression {compression!r}: not one of {COMPRESSIONS}")
+        self.compression: Compression = compression
+        self._compression_name = "" if compression == "none" else compression
+        self._compress: Callable[[bytes | bytearray], bytes] | None = None
+        if compression == "zstd":
+            import zstandard
+
+            self._compress = zstandard.ZstdCompressor(level=ZSTD_LEVEL).compress
+        elif compression == "lz4":
+            import lz4.frame
+
+            self._compress = lambda data: bytes(lz4.frame.compress(bytes(data)))
         self._stream = stream
         self._pos = 0
         self._data_crc = 0
@@ -159,12 +185,13 @@ class McapFile:
         if not self._chunk_messages:
             return
         records = self._chunk  # replaced by a new buffer below, so not copied
+        data = records if self._compress is None else self._compress(records)
         head = (struct.pack("<QQQI", self._chunk_start, self._chunk_end, len(records),
                             zlib.crc32(records))
-                + _str("") + struct.pack("<Q", len(records)))
+                + _str(self._compression_name) + struct.pack("<Q", len(data)))
         chunk_offset = self._pos
-        self._write(_RECORD_HEAD.pack(_CHUNK, len(head) + len(records)) + head)
-        self._write(records)
+        self._write(_RECORD_HEAD.pack(_CHUNK, len(head) + len(data)) + head)
+        self._write(data)
         chunk_length = self._pos - chunk_offset
         index_start = self._pos
         offsets: dict[int, int] = {}
@@ -176,8 +203,8 @@ class McapFile:
                                 + entries.tobytes()))
         self._chunk_index.append(_record(_CHUNK_INDEX, (
             struct.pack("<QQQQ", self._chunk_start, self._chunk_end, chunk_offset, chunk_length)
-            + _u16_u64_map(offsets) + struct.pack("<Q", self._pos - index_start) + _str("")
-            + struct.pack("<QQ", len(records), len(records)))))
+            + _u16_u64_map(offsets) + struct.pack("<Q", self._pos - index_start)
+            + _str(self._compression_name) + struct.pack("<QQ", len(data), len(records)))))
         self._stream.flush()
         if self._start_time is None or self._chunk_start < self._start_time:
             self._start_time = self._chunk_start

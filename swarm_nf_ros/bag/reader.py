@@ -6,12 +6,14 @@ still yields every complete chunk; :attr:`BagReader.damage` says what was wrong.
 
 from __future__ import annotations
 
+import struct
 from collections.abc import Callable, Collection, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import yaml
+import zstandard
 from mcap.exceptions import McapError
 from mcap.records import Channel, Header, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
@@ -20,7 +22,12 @@ from swarm_nf_ros.bag.description import RunDescription
 from swarm_nf_ros.bag.mcap_file import MAGIC
 from swarm_nf_ros.bag.writer import BagError, BagWriter, QosSpec
 
-__all__ = ["BagReader", "RawMessage", "decoded", "recover"]
+__all__ = ["DAMAGE", "BagReader", "RawMessage", "decoded", "recover"]
+
+DAMAGE: tuple[type[Exception], ...] = (
+    McapError, EOFError, ValueError, KeyError, struct.error, zstandard.ZstdError, RuntimeError)
+"""What reading a damaged file raises (a cut record, a bad CRC, a chunk that does not
+decompress: lz4 raises RuntimeError)."""
 
 
 @dataclass(frozen=True)
@@ -94,7 +101,7 @@ class BagReader:
                         return
                     if isinstance(record, Message):
                         return
-            except (McapError, EOFError, ValueError):
+            except DAMAGE:
                 return
 
     @property
@@ -121,7 +128,7 @@ class BagReader:
                         schema = schemas[ch.schema_id]
                         yield RawMessage(ch.topic, schema.name, record.log_time, record.data,
                                          schema)
-            except (McapError, EOFError, ValueError, KeyError) as exc:
+            except DAMAGE as exc:
                 if not any("truncated" in d for d in self.damage):
                     self.damage.append(f"{self.mcap_path}: unreadable after some records ({exc})")
 
@@ -145,7 +152,7 @@ class BagReader:
                                 durability=str(q.get("durability", "volatile")),
                             ),
                         )
-            except (McapError, EOFError, ValueError, KeyError):
+            except DAMAGE:
                 pass
         return out
 

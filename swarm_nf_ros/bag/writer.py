@@ -9,7 +9,8 @@ The MCAP file is written by :class:`swarm_nf_ros.bag.mcap_file.McapFile`, a lean
 the recorder's hot path (the ``mcap`` library reads the bags back). Crash safety: messages go
 into chunks of at most :data:`CHUNK_SIZE` bytes, each handed to the OS as it fills; a SIGKILL
 loses at most the chunk being filled, and :func:`swarm_nf_ros.bag.reader.recover` rebuilds a
-valid bag from what is on disk.
+valid bag from what is on disk. Chunks are compressed with zstd by default (``compression``:
+zstd, lz4 or none), as rosbag2's MCAP writer compresses them.
 
 :class:`BagSink` is what the recorder needs of a writer: :class:`BagWriter` here, or
 :class:`swarm_nf_ros.bag.writer_process.BagWriterProcess`, which writes from a child process.
@@ -28,11 +29,11 @@ from typing import Any, BinaryIO, Protocol
 import yaml
 
 from swarm_nf_ros import __version__
-from swarm_nf_ros.bag.mcap_file import CHUNK_SIZE, McapFile
+from swarm_nf_ros.bag.mcap_file import CHUNK_SIZE, COMPRESSIONS, Compression, McapFile
 from swarm_nf_ros.bag.msgdefs import definition_text, type_hash
 from swarm_nf_ros.errors import SwarmNfError
 
-__all__ = ["CHUNK_SIZE", "BagError", "BagSink", "BagWriter", "QosSpec", "metadata_yaml"]
+__all__ = ["CHUNK_SIZE", "COMPRESSIONS", "BagError", "Compression", "BagSink", "BagWriter", "QosSpec", "metadata_yaml"]
 
 
 class BagError(SwarmNfError):
@@ -102,9 +103,13 @@ def metadata_yaml(info: Mapping[str, Any]) -> str:
 class BagWriter:
     """Write one bag; a context manager. Never overwrites an existing bag."""
 
-    def __init__(self, root: str | Path, name: str, custom_data: Mapping[str, str] | None = None):
+    def __init__(self, root: str | Path, name: str, custom_data: Mapping[str, str] | None = None,
+                 compression: Compression = "zstd"):
         self.folder = Path(root) / name
         self.name = name
+        if compression not in COMPRESSIONS:
+            raise BagError(f"bag compression {compression!r}: must be one of "
+                           f"{', '.join(COMPRESSIONS)}")
         if self.folder.exists():
             raise BagError(f"{self.folder} exists already, not overwriting")
         try:
@@ -113,7 +118,8 @@ class BagWriter:
             raise BagError(f"{self.folder}: cannot create the bag folder ({exc.strerror})") from None
         self.mcap_path = self.folder / f"{name}_0.mcap"
         self._file: BinaryIO = open(self.mcap_path, "xb")  # noqa: SIM115
-        self._mcap = McapFile(self._file, profile="ros2", library=f"swarm_nf_ros {__version__}")
+        self._mcap = McapFile(self._file, profile="ros2", library=f"swarm_nf_ros {__version__}",
+                              compression=compression)
         # The run's description up front too, so that a bag cut short still says what it is.
         self._mcap.add_metadata("swarm_nf", dict(custom_data or {}))
         self._schemas: dict[str, int] = {}

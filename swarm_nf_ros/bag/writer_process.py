@@ -14,9 +14,9 @@ everything it was sent. The child ignores SIGINT and SIGTERM, which a terminal o
 sends to the whole process group: it ends when its parent closes the bag or is gone.
 
 Frames on the child's stdin: a kind byte and a 4-byte little-endian length, then the payload:
-``O`` open (JSON: root, name, custom_data), ``T`` topic (JSON: name, type_name, qos), ``M`` a
-batch of messages (each: topic index u16, log time i64, length u32, the CDR bytes), ``C`` custom
-data (JSON), ``X`` close. The child answers ``O`` and ``X`` with one JSON line on its stdout.
+``O`` open (JSON: root, name, custom_data, compression), ``T`` topic (JSON: name, type_name,
+qos), ``M`` a batch of messages (each: topic index u16, log time i64, length u32, the CDR
+bytes), ``C`` custom data (JSON), ``X`` close. The child answers ``O`` and ``X`` with one JSON line on its stdout.
 """
 
 from __future__ import annotations
@@ -32,7 +32,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import IO, Any
 
-from swarm_nf_ros.bag.writer import BagError, BagWriter, QosSpec
+from swarm_nf_ros.bag.writer import BagError, BagWriter, Compression, QosSpec
 
 __all__ = ["BagWriterProcess"]
 
@@ -47,7 +47,8 @@ _CLOSE_TIMEOUT_S = 60.0
 class BagWriterProcess:
     """Write one bag from a child process; a :class:`~swarm_nf_ros.bag.writer.BagSink`."""
 
-    def __init__(self, root: str | Path, name: str, custom_data: Mapping[str, str] | None = None):
+    def __init__(self, root: str | Path, name: str, custom_data: Mapping[str, str] | None = None,
+                 compression: Compression = "zstd"):
         self.folder = Path(root) / name
         self.name = name
         self.mcap_path = self.folder / f"{name}_0.mcap"
@@ -65,7 +66,8 @@ class BagWriterProcess:
         self._batch: list[bytes] = []
         self._closed = False
         self._send(b"O", json.dumps(
-            {"root": str(root), "name": name, "custom_data": dict(custom_data or {})}).encode())
+            {"root": str(root), "name": name, "custom_data": dict(custom_data or {}),
+             "compression": compression}).encode())
         self._answer()
 
     def add_topic(self, name: str, type_name: str, qos: QosSpec) -> None:
@@ -156,7 +158,8 @@ def _serve(stdin: IO[bytes], stdout: IO[bytes]) -> int:
             elif kind == b"O":
                 spec = json.loads(payload)
                 try:
-                    writer = BagWriter(spec["root"], spec["name"], spec["custom_data"])
+                    writer = BagWriter(spec["root"], spec["name"], spec["custom_data"],
+                                       spec.get("compression", "zstd"))
                 except BagError as exc:
                     reply({"error": str(exc)})
                     return 2

@@ -67,6 +67,8 @@ class LaunchOptions:
     bag_name: str = ""
     background_recorder: bool = True
     """As processes: the recorder runs in SCHED_IDLE once matched (its ``background``)."""
+    recorder_params: dict[str, Any] = field(default_factory=dict)
+    """Further ROS parameters of the recorder (``bag_compression``)."""
 
 
 BUSY_CPU = 0.4
@@ -144,7 +146,8 @@ def _shared_params(opts: LaunchOptions) -> dict[str, Any]:
 
 def _recorder_params(opts: LaunchOptions) -> dict[str, Any]:
     assert opts.bag_root is not None
-    return {"bag_root": str(opts.bag_root.resolve()), "bag_name": opts.bag_name}
+    return {"bag_root": str(opts.bag_root.resolve()), "bag_name": opts.bag_name,
+            **opts.recorder_params}
 
 
 def _write_params_file(opts: LaunchOptions, path: Path) -> None:

@@ -13,6 +13,7 @@ from rclpy.exceptions import InvalidParameterTypeException, ParameterUninitializ
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+from swarm_nf_ros.bag.mcap_file import COMPRESSIONS, Compression
 from swarm_nf_ros.config import ScenarioConfig, apply_overrides
 from swarm_nf_ros.errors import ConfigError
 from swarm_nf_ros.ros.lockstep import LockstepConfig
@@ -65,6 +66,7 @@ _RECORDER_PARAMS: dict[str, tuple[Any, str]] = {
                    "SCHED_IDLE (only for a recorder in a process of its own)"),
     "writer_process": (False, "write the bag from a child process (for a recorder that "
                        "shares an executor with the lockstep nodes)"),
+    "bag_compression": (COMPRESSIONS[0], f"chunk compression: {', '.join(COMPRESSIONS)}"),
 }
 
 
@@ -84,6 +86,8 @@ class RecorderSettings:
     """Empty: ``<scenario>-<time>``."""
     background: bool
     writer_process: bool
+    bag_compression: Compression
+    """The MCAP chunks' compression (zstd, lz4 or none)."""
 
 
 @dataclass(frozen=True)
@@ -159,12 +163,17 @@ def read_world_settings(node: Node) -> WorldSettings:
 
 def read_recorder_settings(node: Node) -> RecorderSettings:
     values = _declare(node, {**_SCENARIO_PARAMS, **_RECORDER_PARAMS})
+    compression = values["bag_compression"]
+    if compression not in COMPRESSIONS:
+        raise ConfigError(f"parameter bag_compression: must be one of {', '.join(COMPRESSIONS)}, "
+                          f"got {compression!r}")
     return RecorderSettings(
         scenario=_scenario(values),
         bag_root=values["bag_root"],
         bag_name=values["bag_name"],
         background=values["background"],
         writer_process=values["writer_process"],
+        bag_compression=compression,
     )
 
 

@@ -159,8 +159,8 @@ class RecorderNode(Node):
         name = s.bag_name or default_bag_name(s.scenario.name)
         custom = RunDescription.of_scenario(s.scenario).custom_data()
         self.writer: BagSink = (
-            BagWriterProcess(s.bag_root, name, custom) if s.writer_process
-            else BagWriter(s.bag_root, name, custom)
+            BagWriterProcess(s.bag_root, name, custom, s.bag_compression) if s.writer_process
+            else BagWriter(s.bag_root, name, custom, s.bag_compression)
         )
         self.lost: dict[str, int] = {}
         """Messages DDS reported lost to the recorder, per topic (also in the bag's metadata)."""

@@ -57,6 +57,31 @@ def test_writer_output_reads_back_with_rosbags_and_mcap_ros2(tmp_path):
         assert len(list(mcap.iter_decoded_messages())) == 500
 
 
+@pytest.mark.parametrize("compression", ["zstd", "lz4", "none"])
+def test_bag_info_shows_the_chunk_compression(tmp_path, capsys, compression):
+    with BagWriter(tmp_path, "c", {"swarm_nf.scenario": "test"}, compression=compression) as w:
+        w.add_topic("/clock", CLOCK, QosSpec(depth=50))
+        for i in range(20_000):
+            w.write("/clock", _clock_cdr(i), 1_000 + i)
+    assert main(["bag", "info", str(tmp_path / "c")]) == 0
+    line = next(x for x in capsys.readouterr().out.splitlines() if x.startswith("Compression:"))
+    assert line.startswith(f"Compression:       {compression} (chunks: ")
+    if compression != "none":
+        ratio = float(line.rsplit(", ", 1)[1].rstrip("x)"))
+        assert ratio > 2  # /clock messages differ in a few bytes only
+    with AnyReader([tmp_path / "c"], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as r:
+        secs = [r.deserialize(raw, c.msgtype).clock.sec for c, _, raw in r.messages()]
+    assert secs == list(range(20_000))
+
+
+def test_an_unknown_bag_compression_is_refused(tmp_path, capsys):
+    with pytest.raises(BagError, match="bag compression 'gzip': must be one of zstd, lz4, none"):
+        BagWriter(tmp_path, "g", compression="gzip")  # type: ignore[arg-type]
+    assert not (tmp_path / "g").exists()
+    assert main(["run", "--bag-compression", "gzip"]) == 2
+    assert "invalid choice: 'gzip'" in capsys.readouterr().err
+
+
 def test_a_bag_never_overwrites(tmp_path):
     _write(tmp_path, "b", 1)
     with pytest.raises(BagError, match="exists already, not overwriting"):

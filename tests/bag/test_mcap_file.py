@@ -22,9 +22,9 @@ def _messages(n: int) -> list[tuple[int, int, bytes]]:
             for k in range(n)]
 
 
-def _ours(messages: list[tuple[int, int, bytes]]) -> bytes:
+def _ours(messages: list[tuple[int, int, bytes]], compression: str = "none") -> bytes:
     buf = io.BytesIO()
-    out = McapFile(buf, profile="ros2", library="test")
+    out = McapFile(buf, profile="ros2", library="test", compression=compression)
     out.add_metadata("first", {"scenario": "x"})
     schema = out.add_schema("rosgraph_msgs/msg/Clock", "ros2msg", b"builtin_interfaces/Time clock")
     ids = [out.add_channel(topic, "cdr", schema, {"topic_type_hash": "RIHS01_0"})
@@ -38,9 +38,10 @@ def _ours(messages: list[tuple[int, int, bytes]]) -> bytes:
     return buf.getvalue()
 
 
-def _library(messages: list[tuple[int, int, bytes]]) -> bytes:
+def _library(messages: list[tuple[int, int, bytes]],
+             compression: CompressionType = CompressionType.NONE) -> bytes:
     buf = io.BytesIO()
-    writer = Writer(buf, chunk_size=CHUNK_SIZE, compression=CompressionType.NONE)
+    writer = Writer(buf, chunk_size=CHUNK_SIZE, compression=compression)
     writer.start(profile="ros2", library="test")
     writer.add_metadata("first", {"scenario": "x"})
     schema = writer.register_schema(name="rosgraph_msgs/msg/Clock", encoding="ros2msg",
@@ -77,6 +78,32 @@ def test_the_library_reads_back_what_its_own_writer_wrote():
     assert all(i.uncompressed_size < CHUNK_SIZE + 200 for i in sa.chunk_indexes)
     assert [m.name for m in a.iter_metadata()] == [m.name for m in b.iter_metadata()]
     assert a.get_header() == b.get_header()
+
+
+@pytest.mark.parametrize("compression", ["zstd", "lz4"])
+def test_compressed_chunks_read_back_as_the_librarys_own(compression):
+    messages = _messages(6000)
+    ours = _ours(messages, compression)
+    theirs = _library(messages, CompressionType[compression.upper()])
+    plain = _ours(messages)
+    for reader_cls in (NonSeekingReader, SeekingReader):
+        assert _read(ours, reader_cls) == _read(theirs, reader_cls) == _read(plain, reader_cls)
+    summary = SeekingReader(io.BytesIO(ours)).get_summary()
+    assert summary is not None and len(summary.chunk_indexes) > 3
+    for index in summary.chunk_indexes:
+        assert index.compression == compression
+        assert index.compressed_size < index.uncompressed_size <= CHUNK_SIZE + 200
+    assert len(ours) < len(plain) / 2  # the messages repeat bytes: they compress
+    chunks = [r for r in StreamReader(io.BytesIO(ours), emit_chunks=True, validate_crcs=True)
+              .records if isinstance(r, Chunk)]
+    assert [c.compression for c in chunks] == [compression] * len(chunks)
+    assert [(c.uncompressed_size, len(c.data)) for c in chunks] == [
+        (i.uncompressed_size, i.compressed_size) for i in summary.chunk_indexes]
+
+
+def test_an_unknown_compression_is_refused():
+    with pytest.raises(ValueError, match="chunk compression 'gzip'"):
+        McapFile(io.BytesIO(), profile="ros2", library="test", compression="gzip")  # type: ignore
 
 
 def test_indexes_point_at_the_records():
@@ -126,10 +153,11 @@ def test_a_flipped_byte_fails_the_crc_checks():
         list(StreamReader(io.BytesIO(bytes(broken)), validate_crcs=True).records)
 
 
-def test_a_file_cut_mid_chunk_keeps_its_channels_and_full_chunks():
-    messages = _messages(4000)
+@pytest.mark.parametrize("compression", ["none", "zstd"])
+def test_a_file_cut_mid_chunk_keeps_its_channels_and_full_chunks(compression):
+    messages = _messages(4000 if compression == "none" else 12000)
     buf = io.BytesIO()
-    out = McapFile(buf, profile="ros2", library="test")
+    out = McapFile(buf, profile="ros2", library="test", compression=compression)
     schema = out.add_schema("s", "ros2msg", b"")
     for topic in TOPICS:
         out.add_channel(topic, "cdr", schema, {})

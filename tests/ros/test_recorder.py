@@ -3,19 +3,22 @@
 import json
 import time
 
+import pytest
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
 from swarm_nf_ros.bag.commands import episodes
 from swarm_nf_ros.bag.reader import BagReader, decoded
+from swarm_nf_ros.errors import ConfigError
 from swarm_nf_ros.ros.events import EpisodeRecord
 from swarm_nf_ros.ros.testing import running_system
 
 
-def _recorded_run(tmp_path, domain_id, name, seed=4, agent_params=None):
+def _recorded_run(tmp_path, domain_id, name, seed=4, agent_params=None, recorder_params=None):
     with running_system("paper-b-individual", episodes=3, seed=seed,
                         overrides=["world.max_steps=150"], domain_id=domain_id,
-                        agent_params=agent_params, bag_root=tmp_path, bag_name=name) as system:
+                        agent_params=agent_params, bag_root=tmp_path, bag_name=name,
+                        recorder_params=recorder_params) as system:
         result = system.wait_finished(timeout_s=60)
     assert result.error is None and result.bag == tmp_path / name
     return result.bag, list(result.episodes)
@@ -100,3 +103,24 @@ def test_bag_plot_and_export_from_a_recorded_run(tmp_path, domain_id, capsys):
     objects = [json.loads(line) for line in capsys.readouterr().out.splitlines()]
     assert len(objects) == travelled + len(records)
     assert objects[0]["vector.y"] == 0.0 and objects[0]["header.stamp.sec"] == 0
+
+
+def test_the_recorder_compresses_as_asked_also_from_its_writer_process(tmp_path, domain_id):
+    from mcap.reader import make_reader
+
+    def chunk_compressions(bag):
+        with open(next(bag.glob("*.mcap")), "rb") as fh:
+            return {c.compression for c in make_reader(fh).get_summary().chunk_indexes}
+
+    zstd, records = _recorded_run(tmp_path, domain_id, "zstd")  # the default
+    lz4, _ = _recorded_run(tmp_path, domain_id, "lz4", recorder_params={
+        "bag_compression": "lz4", "writer_process": True})
+    assert chunk_compressions(zstd) == {"zstd"} and chunk_compressions(lz4) == {"lz4"}
+    rows, damage = episodes(lz4)
+    assert not damage and [r.steps for r in rows] == [r.steps for r in records]
+
+
+def test_a_bad_bag_compression_parameter_is_refused(tmp_path, domain_id):
+    with pytest.raises(ConfigError, match="parameter bag_compression: must be one of zstd, lz4, "
+                       "none, got 'gzip'"):
+        _recorded_run(tmp_path, domain_id, "bad", recorder_params={"bag_compression": "gzip"})
