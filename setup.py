@@ -57,6 +57,8 @@ setup(
     install_requires=[
         "numpy>=2.0", "pyyaml>=6", "matplotlib>=3.8", "tqdm>=4.66", "mcap>=1.2",
         "mcap-ros2-support>=0.5",
+        # The bag's chunk compressions (zstd, the default, and lz4), used by the writer itself.
+        "zstandard>=0.22", "lz4>=4",
     ],
     extras_require={
         "ros": ["ros-jazzy-rclpy[fastrtps]", "ros-jazzy-common-interfaces"],
