@@ -5,14 +5,18 @@ from __future__ import annotations
 import math
 import struct
 from collections.abc import Mapping, Sequence
+from functools import cache
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import Pose, PoseArray, TwistStamped, Vector3Stamped
+from geometry_msgs.msg import Point, Pose, PoseArray, TwistStamped, Vector3Stamped
 from rosgraph_msgs.msg import Clock
+from std_msgs.msg import ColorRGBA
+from visualization_msgs.msg import Marker, MarkerArray
 
 from swarm_nf_ros.ros.events import Event, EventError, decode_event, encode_event
 from swarm_nf_ros.ros.names import Status
+from swarm_nf_ros.ros.scene import Shape
 from swarm_nf_ros.world import MOVES, Action
 
 __all__ = [
@@ -25,6 +29,8 @@ __all__ = [
     "diagnostics_msg",
     "event_from_msg",
     "event_msg",
+    "markers_cdr",
+    "markers_msg",
     "poses_from_msg",
     "poses_msg",
     "reward_from_msg",
@@ -188,3 +194,104 @@ def status_from_msg(msg: DiagnosticArray) -> tuple[int, str, dict[str, str]]:
         raise EventError("a DiagnosticArray without a status")
     st = msg.status[0]
     return stamp_ns(msg.header.stamp), st.message, {kv.key: kv.value for kv in st.values}
+
+
+def _points(points: Sequence[tuple[float, float, float]]) -> list[Point]:
+    return [Point(x=float(x), y=float(y), z=float(z)) for x, y, z in points]
+
+
+def markers_msg(ns: int, shapes: Sequence[Shape]) -> MarkerArray:
+    """The scene's shapes (:mod:`swarm_nf_ros.ros.scene`) as markers stamped ``ns`` in frame
+    ``arena``, each added (or replacing the one of its namespace and id), never expiring."""
+    header_stamp = stamp(ns)
+    markers = []
+    for shape in shapes:
+        m = Marker()
+        m.header.stamp = header_stamp
+        m.header.frame_id = FRAME_ID
+        m.ns = shape.ns
+        m.id = shape.id
+        m.type = int(shape.kind)
+        m.action = Marker.ADD
+        p = m.pose.position
+        p.x, p.y, p.z = (float(v) for v in shape.position)
+        m.pose.orientation.w = 1.0
+        s = m.scale
+        s.x, s.y, s.z = (float(v) for v in shape.scale)
+        r, g, b, a = (float(v) for v in shape.colour)
+        m.color = ColorRGBA(r=r, g=g, b=b, a=a)
+        if shape.points:
+            m.points = _points(shape.points)
+        if shape.text:
+            m.text = shape.text
+        markers.append(m)
+    return MarkerArray(markers=markers)
+
+
+
+def _cdr_string(text: str) -> bytes:
+    """A CDR string at a 4-aligned offset, padded to the next 4-aligned one."""
+    raw = text.encode()
+    pad = -(len(raw) + 1) % 4
+    return _U32.pack(len(raw) + 1) + raw + b"\x00" + bytes(pad)
+
+
+_U32 = struct.Struct("<I")
+_STAMP = struct.Struct("<iI")
+_BODY = struct.Struct("<10d4fiiB")
+"""pose (position, orientation), scale, colour, lifetime, frame_locked."""
+_ZERO_U32 = _U32.pack(0)
+_TAIL_HEAD = (_ZERO_U32  # colors
+              + _cdr_string("")  # texture_resource
+              + _STAMP.pack(0, 0) + _cdr_string("") + _cdr_string("") + _ZERO_U32  # texture
+              + _ZERO_U32)  # uv_coordinates
+_TAIL_END = _cdr_string("") + _cdr_string("") + _ZERO_U32 + b"\x00"
+"""mesh_resource, mesh_file (filename, data), mesh_use_embedded_materials."""
+
+
+@cache
+def _marker_head(ns: str, marker_id: int, kind: int) -> bytes:
+    """A marker's fields after the stamp up to its pose: frame_id, ns, id, type, action."""
+    return _cdr_string(FRAME_ID) + _cdr_string(ns) + struct.pack("<iii", marker_id, kind,
+                                                                   Marker.ADD)
+
+
+@cache
+def _marker_tail(text: str) -> bytes:
+    """A marker's fields from ``colors`` on (they start 4-aligned, after the points)."""
+    return _TAIL_HEAD + _cdr_string(text) + _TAIL_END
+
+
+@cache
+def _constant_points(points: tuple[tuple[float, float, float], ...]) -> bytes:
+    return _points_cdr(points)
+
+
+def _points_cdr(points: Sequence[tuple[float, float, float]]) -> bytes:
+    flat = [v for p in points for v in p]
+    return struct.pack(f"<{len(flat)}d", *flat)
+
+
+def markers_cdr(ns: int, shapes: Sequence[Shape], constant: frozenset[str] = frozenset()) -> bytes:
+    """:func:`markers_msg` serialized as CDR, byte for byte what rclpy's ``serialize_message``
+    of it gives, written with ``struct`` from pieces built once: the world publishes it as it
+    is, at a small part of the cost of building the message objects and having rclpy convert
+    them. The points of shapes of a namespace in ``constant`` are encoded once (the rings)."""
+    stamp_bytes = _STAMP.pack(ns // _NS, ns % _NS)
+    buf = bytearray(b"\x00\x01\x00\x00")
+    buf += _U32.pack(len(shapes))
+    for shape in shapes:
+        buf += bytes(-(len(buf) - 4) % 4)
+        buf += stamp_bytes
+        buf += _marker_head(shape.ns, shape.id, int(shape.kind))
+        buf += bytes(-(len(buf) - 4) % 8)
+        buf += _BODY.pack(*shape.position, 0.0, 0.0, 0.0, 1.0, *shape.scale, *shape.colour,
+                          0, 0, 0)
+        buf += bytes(-(len(buf) - 4) % 4)
+        buf += _U32.pack(len(shape.points))
+        if shape.points:
+            buf += bytes(-(len(buf) - 4) % 8)
+            buf += (_constant_points(shape.points) if shape.ns in constant
+                    else _points_cdr(shape.points))
+        buf += _marker_tail(shape.text)
+    return bytes(buf)

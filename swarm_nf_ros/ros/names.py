@@ -12,6 +12,7 @@ from enum import IntEnum
 __all__ = [
     "CLOCK",
     "EPISODE",
+    "MARKERS",
     "POSES",
     "RECORDER_PROGRESS",
     "STEP_HISTORY",
@@ -27,6 +28,7 @@ __all__ = [
 CLOCK = "/clock"
 POSES = "/swarm/poses"
 EPISODE = "/swarm/episode"
+MARKERS = "/swarm/markers"
 RECORDER_PROGRESS = "/recorder/progress"
 
 STEP_HISTORY = 100

@@ -48,6 +48,8 @@ _WORLD_PARAMS: dict[str, tuple[Any, str]] = {
                         "(below the writers' 100-step history); 0: never wait for it"),
     "recorder_timeout": (5.0, "wall seconds the world waits on a recorder that writes nothing "
                          "before it steps on without waiting for it again"),
+    "marker_every": (10, "publish the agents' markers on /swarm/markers every this many steps "
+                     "(and at each episode's end); 0: none (the arena's still once per episode)"),
 }
 _AGENT_PARAMS: dict[str, tuple[Any, str]] = {
     "learning": (True, "false freezes the learner's weights (evaluation)"),
@@ -75,6 +77,8 @@ class WorldSettings:
     scenario: ScenarioConfig
     lockstep: LockstepConfig
     """How the world steps (mode, timeouts, the recorder window)."""
+    marker_every: int = 10
+    """Steps between two frames of the agents' markers; 0: none."""
 
 
 @dataclass(frozen=True)
@@ -158,7 +162,9 @@ def read_world_settings(node: Node) -> WorldSettings:
         )
     except ConfigError as exc:  # its fields are named as the parameters are
         raise ConfigError(f"parameter {exc}") from None
-    return WorldSettings(scenario=scenario, lockstep=lockstep)
+    if values["marker_every"] < 0:
+        raise ConfigError(f"parameter marker_every: must be >= 0, got {values['marker_every']}")
+    return WorldSettings(scenario=scenario, lockstep=lockstep, marker_every=values["marker_every"])
 
 
 def read_recorder_settings(node: Node) -> RecorderSettings:

@@ -50,6 +50,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile
 from rclpy.subscription import Subscription
 from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
+from visualization_msgs.msg import MarkerArray
 
 from swarm_nf_ros.bag.description import LOST_MESSAGES, RunDescription
 from swarm_nf_ros.bag.writer import BagSink, BagWriter, QosSpec
@@ -62,6 +63,7 @@ from swarm_nf_ros.ros.topics import (
     CLOCK,
     EPISODE,
     EVENT_QOS,
+    MARKERS,
     POSES,
     PROGRESS_QOS,
     RECORDER_PROGRESS,
@@ -124,6 +126,7 @@ def system_topics(n_agents: int) -> list[tuple[str, type, QoSProfile]]:
         (CLOCK, Clock, STEP_QOS),
         (POSES, PoseArray, STEP_QOS),
         (EPISODE, DiagnosticArray, EVENT_QOS),
+        (MARKERS, MarkerArray, STEP_QOS),
     ]
     for i in range(n_agents):
         topics += [

@@ -17,6 +17,7 @@ from rclpy.qos import (
 from swarm_nf_ros.ros.names import (
     CLOCK,
     EPISODE,
+    MARKERS,
     POSES,
     RECORDER_PROGRESS,
     STEP_HISTORY,
@@ -32,7 +33,9 @@ __all__ = [
     "CLOCK",
     "EPISODE",
     "EVENT_QOS",
+    "MARKERS",
     "POSES",
+    "SCENE_QOS",
     "PROGRESS_QOS",
     "RECORDER_PROGRESS",
     "STEP_QOS",
@@ -68,3 +71,12 @@ PROGRESS_QOS = QoSProfile(
     durability=DurabilityPolicy.VOLATILE,
 )
 """The recorder's progress: only the latest matters."""
+
+SCENE_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
+"""The arena's markers on /swarm/markers, sent once per episode by a writer of their own: a
+viewer that joins late still gets the latest (the per-step markers go with STEP_QOS)."""

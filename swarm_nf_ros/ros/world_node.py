@@ -36,12 +36,14 @@ from swarm_nf_ros.ros.lockstep import (
     SendReward,
     SendState,
 )
+from swarm_nf_ros.ros.markers import MarkerPublisher
 from swarm_nf_ros.ros.params import WorldSettings, read_world_settings
 from swarm_nf_ros.ros.runtime import node_main
 from swarm_nf_ros.ros.topics import (
     CLOCK,
     EPISODE,
     EVENT_QOS,
+    MARKERS,
     POSES,
     PROGRESS_QOS,
     RECORDER_PROGRESS,
@@ -94,6 +96,7 @@ class WorldNode(Node):
             self.create_publisher(Vector3Stamped, reward_topic(i), STEP_QOS)
             for i in range(self.n_agents)
         ]
+        self.markers = MarkerPublisher(self, sc, self.settings.marker_every)
         for i in range(self.n_agents):
             self.create_subscription(
                 TwistStamped, action_topic(i), partial(self._on_action, i), STEP_QOS
@@ -151,6 +154,7 @@ class WorldNode(Node):
         topic (the recorder among them), so nothing of step 0 depends on a history replay."""
         pubs = [(self._clock_pub, CLOCK), (self._poses_pub, POSES), (self._event_pub, EPISODE)]
         pubs += [(pub, reward_topic(i)) for i, pub in enumerate(self._reward_pubs)]
+        pubs += [(pub, MARKERS) for pub in self.markers.publishers]
         return all(pub.get_subscription_count() >= self.count_subscribers(t) for pub, t in pubs)
 
     def ready_to_exit(self) -> bool:
@@ -193,8 +197,10 @@ class WorldNode(Node):
                     convert.reward_msg(out.ns, out.reward, out.status, out.episode))
             elif type(out) is SendState:
                 self._poses_pub.publish(convert.poses_msg(out.ns, out.positions))
-                self._clock_pub.publish(convert.clock_msg(out.ns))  # last: no agent waits for it
+                self._clock_pub.publish(convert.clock_msg(out.ns))  # no agent waits for it
+                self.markers.on_state(out.ns, out.positions)  # nor for these
             elif type(out) is SendEvent:
+                self.markers.on_event(out.ns, out.event)
                 self._event_pub.publish(convert.event_msg(out.ns, out.event))
             elif type(out) is Log:
                 self._log(out.level, out.text, out.throttle_s)

@@ -183,8 +183,9 @@ def _channels(bag: Path) -> dict[str, tuple[str, str, list[bytes]]]:
 
 def test_every_topic_of_a_recorded_run_decodes_strictly_and_alike_in_three_readers(recorded):
     channels = _channels(recorded)
-    assert {"/clock", "/swarm/poses", "/swarm/episode", "/agent_0/reward",
+    assert {"/clock", "/swarm/poses", "/swarm/episode", "/swarm/markers", "/agent_0/reward",
             "/agent_1/diagnostics"} <= channels.keys()
+    assert len(channels["/swarm/markers"][2]) > 4  # the arena twice, the agents every 10 steps
     strict: dict[str, list[dict]] = {}
     for topic, (name, text, payloads) in channels.items():
         assert text == definition_text(name), topic

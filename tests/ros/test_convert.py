@@ -110,3 +110,29 @@ def test_a_serialized_clock_reads_back_without_deserializing():
 
     ns = 12_345 * 100_000_000 + 7
     assert convert.clock_ns_from_cdr(serialize_message(convert.clock_msg(ns))) == ns
+
+
+def test_markers_cdr_is_what_rclpy_serializes():
+    from rclpy.serialization import deserialize_message, serialize_message
+    from visualization_msgs.msg import MarkerArray
+
+    from swarm_nf_ros.ros.scene import Kind, Scene, Shape
+    from swarm_nf_ros.scenarios import resolve
+
+    sc = resolve("paper-II-swarm", None, [])
+    scene = Scene(sc.world, sc.rewards)
+    scene.step(((1.5, 2.25), (3.0, 4.0)))
+    odd = [Shape("n" * k, k, Kind.TEXT_VIEW_FACING, (k, -k, 0.5), (0, 0, 1), (1, 0.5, 0.25, 1),
+                 ((0.1, 0.2, 0.3),) * (k % 3), "t" * (k * 3 % 7)) for k in range(9)]
+    for ns, shapes, constant in ((123_400_000_000, scene.arena(), frozenset()),
+                                 (7, scene.frame(((1.5, 2.25), (3.0, 4.0))), frozenset({"band"})),
+                                 (2**33 + 5, odd, frozenset())):
+        ours = convert.markers_cdr(ns, shapes, constant)
+        theirs = serialize_message(convert.markers_msg(ns, shapes))
+        assert len(ours) == len(theirs)  # the same bytes but for the padding's (rclpy's is junk)
+        assert deserialize_message(ours, MarkerArray) == deserialize_message(theirs, MarkerArray)
+        decoded = deserialize_message(ours, MarkerArray)
+        assert [(m.ns, m.id, m.type, m.text, len(m.points)) for m in decoded.markers] == [
+            (s.ns, s.id, int(s.kind), s.text, len(s.points)) for s in shapes]
+        assert all(convert.stamp_ns(m.header.stamp) == ns and m.header.frame_id == "arena"
+                   for m in decoded.markers)

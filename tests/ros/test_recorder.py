@@ -34,7 +34,7 @@ def test_recorded_bag_decodes_and_matches_the_episode_events(tmp_path, domain_id
         for conn, _, raw in reader.messages():
             reader.deserialize(raw, conn.msgtype)
             counts[conn.topic] = counts.get(conn.topic, 0) + 1
-    assert topics == {"/clock", "/swarm/poses", "/swarm/episode", *(
+    assert topics == {"/clock", "/swarm/poses", "/swarm/episode", "/swarm/markers", *(
         f"/agent_{i}/{t}" for i in range(2) for t in ("reward", "action", "diagnostics"))}
     steps = sum(r.steps for r in records)
     # One pose per step plus one per episode start.
