@@ -1,4 +1,9 @@
-"""``swarm-nf bag plot``: the run's pictures, from the bag alone."""
+"""``swarm-nf bag plot``: the run's pictures, from the bag alone.
+
+``markers_ep<N>.png`` draws what Foxglove's 3D panel shows of episode N: the recorded
+``/swarm/markers`` (arena, agents, bands, centre, trails), seen from above, at the episode's
+first, middle and last frame. It draws each marker by its type from the bag, not from the
+scenario, so it shows what was recorded."""
 
 from __future__ import annotations
 
@@ -8,10 +13,13 @@ from typing import Any
 
 from swarm_nf_ros.bag.commands import episodes as bag_episodes
 from swarm_nf_ros.bag.reader import BagReader, decoded
-from swarm_nf_ros.ros.names import agent_topic
+from swarm_nf_ros.ros.events import EpisodeEnded, EpisodeStarted, EventError, decode_event
+from swarm_nf_ros.ros.names import EPISODE, MARKERS, POSES, agent_topic
 from swarm_nf_ros.plots import _pyplot, plot_fuzzy_growth, plot_learning_curve, plot_routes
 
-__all__ = ["plot_bag"]
+__all__ = ["plot_bag", "plot_markers"]
+
+_CUBE, _SPHERE, _CYLINDER, _LINE_STRIP, _LINE_LIST, _TEXT = 1, 2, 3, 4, 5, 9
 
 
 def _diagnostics_of(topic: str) -> int | None:
@@ -33,6 +41,113 @@ def _growth(path: Path) -> list[list[list[int]]]:
     return [per_agent[i] for i in sorted(per_agent)]
 
 
+def _stamp(msg: Any) -> int:
+    return int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
+
+
+def _episode_markers(
+    path: Path, wanted: set[int],
+) -> dict[int, tuple[list[Any], list[tuple[int, list[Any]]]]]:
+    """Per wanted episode: its arena's markers and its frames as (step, markers)."""
+    spans: dict[int, list[int]] = {}
+    poses: list[int] = []
+    arrays: list[tuple[int, list[Any]]] = []
+    for msg, content in decoded(BagReader(path), only={EPISODE, MARKERS, POSES}):
+        if content is None:
+            continue
+        if msg.topic == POSES:
+            poses.append(_stamp(content))
+        elif msg.topic == MARKERS:
+            if content.markers:
+                arrays.append((_stamp(content.markers[0]), list(content.markers)))
+        elif content.status:
+            st = content.status[0]
+            try:
+                event = decode_event(st.message, {kv.key: kv.value for kv in st.values})
+            except EventError:
+                continue
+            if isinstance(event, EpisodeStarted) and event.episode in wanted:
+                spans[event.episode] = [_stamp(content), _stamp(content)]
+            elif isinstance(event, EpisodeEnded) and event.record.episode in spans:
+                spans[event.record.episode][1] = _stamp(content)
+    poses.sort()
+    out: dict[int, tuple[list[Any], list[tuple[int, list[Any]]]]] = {}
+    for episode, (start, end) in spans.items():
+        arena: list[Any] = []
+        frames: list[tuple[int, list[Any]]] = []
+        steps = [t for t in poses if start <= t <= end]
+        for t, markers in arrays:
+            if not start <= t <= end:
+                continue
+            if all(m.ns == "arena" for m in markers):
+                arena = markers
+            else:
+                frames.append((steps.index(t) if t in steps else -1, markers))
+        if frames:
+            out[episode] = (arena, frames)
+    return out
+
+
+def _draw_marker(ax: Any, m: Any) -> None:
+    """One marker seen from above (x right, y up), by its type."""
+    from matplotlib.patches import Circle, Rectangle
+
+    colour = (m.color.r, m.color.g, m.color.b)
+    alpha = m.color.a
+    if alpha <= 0:
+        return
+    x, y = m.pose.position.x, m.pose.position.y
+    if m.type == _CUBE:
+        ax.add_patch(Rectangle((x - m.scale.x / 2, y - m.scale.y / 2), m.scale.x, m.scale.y,
+                               color=colour, alpha=alpha, lw=0))
+    elif m.type in (_SPHERE, _CYLINDER):
+        ax.add_patch(Circle((x, y), m.scale.x / 2, color=colour, alpha=alpha,
+                            zorder=4 if m.type == _SPHERE else 5))
+    elif m.type in (_LINE_STRIP, _LINE_LIST) and m.points:
+        xs = [x + p.x for p in m.points]
+        ys = [y + p.y for p in m.points]
+        width = max(0.6, 12 * m.scale.x)
+        if m.type == _LINE_STRIP:
+            ax.plot(xs, ys, color=colour, alpha=alpha, lw=width, zorder=3)
+        else:
+            for k in range(0, len(xs) - 1, 2):
+                ax.plot(xs[k:k + 2], ys[k:k + 2], color=colour, alpha=alpha, lw=width, zorder=3)
+    elif m.type == _TEXT and m.text:
+        ax.text(x, y, m.text, color="black", alpha=max(alpha, 0.3), ha="center", va="center",
+                fontsize=7, zorder=6)
+
+
+def plot_markers(path: Path, out: Path, episodes: list[int], name: str) -> list[Path]:
+    """``markers_ep<N>.png`` for each of ``episodes`` with recorded markers."""
+    found = _episode_markers(path, set(episodes))
+    written: list[Path] = []
+    plt = _pyplot()
+    for episode in episodes:
+        if episode not in found:
+            continue
+        arena, frames = found[episode]
+        picks = sorted({0, len(frames) // 2, len(frames) - 1})
+        fig, axes = plt.subplots(1, len(picks), figsize=(4.6 * len(picks), 4.9), dpi=110,
+                                 squeeze=False)
+        for ax, k in zip(axes[0], picks):
+            step, markers = frames[k]
+            for m in [*arena, *markers]:
+                _draw_marker(ax, m)
+            ax.autoscale_view()
+            ax.set_aspect("equal")
+            ax.set_xlabel("x")
+            ax.set_ylabel("y")
+            ax.set_title(f"step {step}" if step >= 0 else "a frame", fontsize=10)
+        fig.suptitle(f"{name}: trial {episode}, /swarm/markers as recorded (seen from above)",
+                     fontsize=11)
+        fig.tight_layout()
+        target = out / f"markers_ep{episode}.png"
+        fig.savefig(target)
+        plt.close(fig)
+        written.append(target)
+    return written
+
+
 def plot_bag(path: Path, out: Path, chosen: str | None) -> tuple[list[Path], list[str]]:
     rows, damage = bag_episodes(path)
     out.mkdir(parents=True, exist_ok=True)
@@ -51,6 +166,7 @@ def plot_bag(path: Path, out: Path, chosen: str | None) -> tuple[list[Path], lis
         if e in by_episode:
             written.append(plot_routes(by_episode[e].routes, config, out / f"routes_ep{e}.png",
                                        f"{name}: trial {e}"))
+    written += plot_markers(path, out, [e for e in picks if e in by_episode], name)
     growth = _growth(path)
     if growth:
         written.append(plot_fuzzy_growth(growth, out / "fuzzy_growth.png",

@@ -87,8 +87,20 @@ def test_bag_plot_and_export_from_a_recorded_run(tmp_path, domain_id, capsys):
 
     bag, records = _recorded_run(tmp_path, domain_id, "pics")
     assert main(["bag", "plot", str(bag), "--out", str(tmp_path / "png"), "--episodes", "1,3"]) == 0
-    for name in ("learning_curve", "routes_ep1", "routes_ep3", "fuzzy_growth", "distance"):
+    for name in ("learning_curve", "routes_ep1", "routes_ep3", "fuzzy_growth", "distance",
+                 "markers_ep1", "markers_ep3"):
         assert (tmp_path / "png" / f"{name}.png").read_bytes()[:4] == b"\x89PNG"
+    # The markers drawn are the recorded ones: every 10th step of the episode and its last.
+    from swarm_nf_ros.bag.plot import _episode_markers
+
+    found = _episode_markers(bag, {1, 3})
+    for e in (1, 3):
+        arena, frames = found[e]
+        steps = records[e - 1].steps
+        assert [k for k, _ in frames] == sorted({*range(0, steps + 1, 10), steps})
+        assert {m.ns for m in arena} == {"arena"}
+        assert {m.ns for _, ms in frames for m in ms} == {"agents", "labels", "band", "centre",
+                                                        "trails"}
     capsys.readouterr()
     assert main(["bag", "export", str(bag), "--topic", "/agent_0/reward", "--csv"]) == 0
     lines = capsys.readouterr().out.strip().splitlines()
