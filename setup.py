@@ -59,10 +59,14 @@ setup(
         "mcap-ros2-support>=0.5",
         # The bag's chunk compressions (zstd, the default, and lz4), used by the writer itself.
         "zstandard>=0.22", "lz4>=4",
+        # `swarm-nf run --foxglove`: the Foxglove WebSocket protocol (the bridge node).
+        "foxglove-sdk>=0.30",
     ],
     extras_require={
         "ros": ["ros-jazzy-rclpy[fastrtps]", "ros-jazzy-common-interfaces"],
-        "test": ["pytest>=8", "mypy>=1.10", "types-PyYAML", "rosbags>=0.10"],
+        "test": ["pytest>=8", "mypy>=1.10", "types-PyYAML", "rosbags>=0.10",
+                 # a WebSocket client for the --foxglove tests
+                 "websockets>=13"],
         # `make build` recompiles the learner in place with these (no isolated build).
         "build": ["Cython>=3.0,<4", "setuptools>=68"],
     },
@@ -77,6 +81,7 @@ setup(
             "world_node = swarm_nf_ros.ros.world_node:script",
             "agent_node = swarm_nf_ros.ros.agent_node:script",
             "recorder = swarm_nf_ros.ros.recorder:script",
+            "foxglove_bridge = swarm_nf_ros.ros.foxglove_bridge:script",
         ],
     },
 )

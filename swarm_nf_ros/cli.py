@@ -128,6 +128,9 @@ def cmd_run(args: argparse.Namespace) -> int:
         bag_name=args.bag_name or "",
         background_recorder=not args.foreground_recorder,
         recorder_params={"bag_compression": args.bag_compression},
+        foxglove=None if args.foxglove is None else {
+            "port": args.foxglove, "address": args.foxglove_address,
+            "backlog": args.foxglove_backlog},
     )
     code = launch(opts)
     if code == 0 and not args.no_eval:
@@ -324,6 +327,15 @@ def build_parser() -> argparse.ArgumentParser:
                    help="record at normal CPU priority (default, as processes: the recorder "
                    "runs in SCHED_IDLE once it has matched every topic, and the world waits "
                    "for it when it falls behind)")
+    p.add_argument("--foxglove", nargs="?", type=int, const=8765, metavar="PORT",
+                   help="serve the run's topics live over the Foxglove WebSocket protocol on "
+                   "PORT (default 8765; 0: any free port, named in logs/foxglove_bridge.log)")
+    p.add_argument("--foxglove-address", default="127.0.0.1", metavar="ADDR",
+                   help="address the Foxglove server binds to (default 127.0.0.1: this machine "
+                   "only)")
+    p.add_argument("--foxglove-backlog", type=int, default=1024, metavar="N",
+                   help="messages the Foxglove server queues per client before it drops that "
+                   "client's oldest (default 1024)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--no-eval", action="store_true",
                    help="skip the greedy evaluation of the saved learners after the run")

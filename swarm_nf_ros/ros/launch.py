@@ -69,6 +69,9 @@ class LaunchOptions:
     """As processes: the recorder runs in SCHED_IDLE once matched (its ``background``)."""
     recorder_params: dict[str, Any] = field(default_factory=dict)
     """Further ROS parameters of the recorder (``bag_compression``)."""
+    foxglove: dict[str, Any] | None = None
+    """Serve the topics live over the Foxglove WebSocket protocol: the bridge's parameters
+    (``port``, ``address``, ``backlog``); None starts no bridge. As processes only."""
 
 
 BUSY_CPU = 0.4
@@ -158,6 +161,8 @@ def _write_params_file(opts: LaunchOptions, path: Path) -> None:
         shared["recorder"] = True  # the world and the agents wait for it
         doc["/recorder"] = {"ros__parameters": {
             **_recorder_params(opts), "background": opts.background_recorder}}
+    if opts.foxglove is not None:
+        doc["/foxglove_bridge"] = {"ros__parameters": dict(opts.foxglove)}
     doc["/world"] = {"ros__parameters": world}
     for i in range(opts.scenario.world.n_agents):
         agent = {"checkpoint": str((opts.out_dir / "learners" / f"agent_{i}.npz").resolve())}
@@ -297,6 +302,9 @@ def _launch_processes(
     commands: dict[str, list[str]] = {}
     if opts.bag_root is not None:
         commands["recorder"] = [sys.executable, "-m", "swarm_nf_ros.ros.recorder", *ros_args]
+    if opts.foxglove is not None:
+        commands["foxglove_bridge"] = [
+            sys.executable, "-m", "swarm_nf_ros.ros.foxglove_bridge", *ros_args]
     commands["world"] = [sys.executable, "-m", "swarm_nf_ros.ros.world_node", *ros_args]
     for i in range(opts.scenario.world.n_agents):
         commands[f"agent_{i}"] = [
@@ -484,6 +492,9 @@ def launch(opts: LaunchOptions) -> int:
             print(f"the CPU is busy ({busy:.0%} of {os.cpu_count()} cores): the recorder runs "
                   "at normal priority")
             opts = dataclasses.replace(opts, background_recorder=False)
+    if opts.foxglove is not None and opts.in_process:
+        raise SwarmNfError("--foxglove starts the bridge as a process of its own: it runs "
+                           "without --in-process")
     stop = _StopRequest()
     # Ctrl-C must work even where SIGINT was inherited as ignored (a shell's background job, a
     # CI runner): a handled signal is also reset to the default in the children at exec.

@@ -21,9 +21,11 @@ from swarm_nf_ros.scenarios import resolve
 
 __all__ = [
     "AgentSettings",
+    "BridgeSettings",
     "RecorderSettings",
     "WorldSettings",
     "read_agent_settings",
+    "read_bridge_settings",
     "read_recorder_settings",
     "read_world_settings",
 ]
@@ -204,3 +206,32 @@ def read_agent_settings(node: Node, index: int) -> AgentSettings:
         diagnostics=values["diagnostics"],
         recorder=values["recorder"],
     )
+
+
+_BRIDGE_PARAMS: dict[str, tuple[Any, str]] = {
+    "port": (8765, "TCP port of the Foxglove WebSocket server (0: any free port)"),
+    "address": ("127.0.0.1", "address the server binds to (127.0.0.1: this machine only)"),
+    "backlog": (1024, "messages the server queues per client before it drops that client's "
+                "oldest"),
+}
+
+
+@dataclass(frozen=True)
+class BridgeSettings:
+    scenario: ScenarioConfig
+    """The run's scenario: which topics there are."""
+    port: int
+    address: str
+    backlog: int
+
+
+def read_bridge_settings(node: Node) -> BridgeSettings:
+    values = _declare(node, {**_SCENARIO_PARAMS, **_BRIDGE_PARAMS})
+    if not 0 <= values["port"] <= 65535:
+        raise ConfigError(f"parameter port: must be 0-65535, got {values['port']}")
+    if values["backlog"] < 1:
+        raise ConfigError(f"parameter backlog: must be >= 1, got {values['backlog']}")
+    if not values["address"]:
+        raise ConfigError("parameter address: must not be empty")
+    return BridgeSettings(scenario=_scenario(values), port=values["port"],
+                          address=values["address"], backlog=values["backlog"])

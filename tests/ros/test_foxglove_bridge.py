@@ -1,0 +1,150 @@
+"""``swarm-nf run --foxglove``: a WebSocket client sees the run's topics, as recorded; a client
+that never reads does not stall the run."""
+
+import json
+import os
+import socket
+import struct
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from mcap.records import Schema
+from mcap_ros2.decoder import DecoderFactory
+from websockets.exceptions import ConnectionClosed
+from websockets.sync.client import connect
+
+from swarm_nf_ros.bag.msgdefs import definition_text
+from swarm_nf_ros.bag.reader import BagReader
+
+SUBPROTOCOL = "foxglove.sdk.v1"
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def _launch(tmp_path, domain_id, port, episodes, *extra):
+    out = tmp_path / "run"
+    cmd = [sys.executable, "-m", "swarm_nf_ros.cli", "run", "--scenario", "paper-b-swarm",
+           "--episodes", str(episodes), "--set", "world.max_steps=150", "--out", str(out),
+           "--quiet", "--no-eval", "--foxglove", str(port), *extra]
+    proc = subprocess.Popen(cmd, env=dict(os.environ, ROS_DOMAIN_ID=str(domain_id)),
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    return proc, out
+
+
+def _client(port, deadline, rcvbuf=None, max_queue=16):
+    """Connect (retrying until the bridge listens); return the connection and its channels."""
+    while True:
+        sock = socket.socket()
+        if rcvbuf is not None:
+            sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, rcvbuf)
+        try:
+            sock.connect(("127.0.0.1", port))
+            break
+        except ConnectionRefusedError:
+            sock.close()
+            assert time.monotonic() < deadline, "the bridge never listened"
+            time.sleep(0.05)
+    ws = connect(f"ws://127.0.0.1:{port}", sock=sock, subprotocols=[SUBPROTOCOL],
+                 max_queue=max_queue, legacy=True)
+    assert ws.subprotocol == SUBPROTOCOL
+    channels = {}
+    while len(channels) < 10:  # the 10 topics of a run with two agents
+        msg = json.loads(ws.recv(timeout=max(0.1, deadline - time.monotonic())))
+        if msg["op"] == "advertise":
+            channels.update({c["topic"]: c for c in msg["channels"]})
+    return ws, channels
+
+
+def _subscribe(ws, channels, topics):
+    subs = {k + 1: channels[t] for k, t in enumerate(topics)}
+    ws.send(json.dumps({"op": "subscribe", "subscriptions": [
+        {"id": k, "channelId": c["id"]} for k, c in subs.items()]}))
+    return subs
+
+
+def test_a_websocket_client_sees_the_poses_and_markers_the_bag_records(tmp_path, domain_id):
+    port = _free_port()
+    proc, out = _launch(tmp_path, domain_id, port, 12, "--bag-root", str(tmp_path / "bags"),
+                        "--bag-name", "live")
+    deadline = time.monotonic() + 90
+    try:
+        ws, channels = _client(port, deadline)
+        for topic, ch in channels.items():  # the bag's schemas, as foxglove_bridge serves them
+            assert ch["encoding"] == "cdr" and ch["schemaEncoding"] == "ros2msg", topic
+            assert ch["schema"] == definition_text(ch["schemaName"]), topic
+        subs = _subscribe(ws, channels, ["/swarm/poses", "/swarm/markers"])
+        got = []
+        try:
+            while time.monotonic() < deadline:
+                data = ws.recv(timeout=max(0.1, deadline - time.monotonic()))
+                if isinstance(data, bytes) and data[0] == 0x01:  # MessageData
+                    sub_id, _log_time = struct.unpack_from("<IQ", data, 1)
+                    got.append((subs[sub_id], data[13:]))
+        except (ConnectionClosed, TimeoutError):
+            pass  # the bridge ends with the run
+        assert proc.wait(timeout=max(1, deadline - time.monotonic())) == 0, proc.stderr.read()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    factory = DecoderFactory()
+    decoders = {c["topic"]: factory.decoder_for("cdr", Schema(
+        id=k, name=c["schemaName"], encoding="ros2msg", data=c["schema"].encode()))
+        for k, c in enumerate(channels.values(), 1)}
+    recorded = {}  # (topic, stamp) -> the CDR bytes in the bag
+    for m in BagReader(tmp_path / "bags" / "live").messages():
+        if m.topic in ("/swarm/poses", "/swarm/markers"):
+            content = decoders[m.topic](m.data)
+            head = content.header if m.topic == "/swarm/poses" else content.markers[0].header
+            recorded[(m.topic, head.stamp.sec, head.stamp.nanosec, len(m.data))] = m.data
+    poses = [(c, p) for c, p in got if c["topic"] == "/swarm/poses"]
+    markers = [(c, p) for c, p in got if c["topic"] == "/swarm/markers"]
+    assert len(poses) > 100 and len(markers) > 10, (len(poses), len(markers))
+    by_stamp = {}
+    for c, payload in poses:
+        msg = decoders["/swarm/poses"](payload)
+        key = ("/swarm/poses", msg.header.stamp.sec, msg.header.stamp.nanosec, len(payload))
+        assert recorded[key] == payload  # the bytes the recorder wrote, forwarded as they are
+        by_stamp[(msg.header.stamp.sec, msg.header.stamp.nanosec)] = [
+            (p.position.x, p.position.y) for p in msg.poses]
+    checked = 0
+    for c, payload in markers:
+        msg = decoders["/swarm/markers"](payload)
+        stamp = msg.markers[0].header.stamp
+        assert recorded[("/swarm/markers", stamp.sec, stamp.nanosec, len(payload))] == payload
+        spheres = sorted((m.id, (m.pose.position.x, m.pose.position.y))
+                         for m in msg.markers if m.ns == "agents")
+        if spheres and (stamp.sec, stamp.nanosec) in by_stamp:
+            assert [xy for _, xy in spheres] == by_stamp[(stamp.sec, stamp.nanosec)]
+            checked += 1
+    assert checked > 10
+    log = (out / "logs" / "foxglove_bridge.log").read_text()
+    assert f"Foxglove WebSocket server on ws://127.0.0.1:{port}" in log
+    assert "served 1 client(s)" in log
+
+
+def test_a_client_that_never_reads_does_not_stall_the_run(tmp_path, domain_id):
+    port = _free_port()
+    proc, out = _launch(tmp_path, domain_id, port, 20, "--no-record", "--foxglove-backlog", "16")
+    deadline = time.monotonic() + 90
+    try:
+        ws, channels = _client(port, deadline, rcvbuf=4096, max_queue=1)
+        _subscribe(ws, channels, sorted(channels))  # everything, and then never read
+        code = proc.wait(timeout=max(1, deadline - time.monotonic()))
+        stderr = proc.stderr.read()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert code == 0, stderr
+    report = json.loads((out / "run.json").read_text())
+    assert report["end"] == "finished" and len(report["episodes"]) == 20
+    assert report["exit"]["foxglove_bridge"] == 0
+    log = (out / "logs" / "foxglove_bridge.log").read_text()
+    summary = next(line for line in log.splitlines() if "served 1 client(s)" in line)
+    assert summary.endswith("clients whose outbox overflowed (their oldest dropped): 1"), summary
+    ws.close()
