@@ -50,6 +50,27 @@ def _scenario(args: argparse.Namespace, **experiment: Any) -> ScenarioConfig:
         episodes=getattr(args, "episodes", None), seed=getattr(args, "seed", None), **experiment,
     )
 
+def _port(text: str) -> int:
+    """A TCP port for argparse: 0-65535 (0: any free port)."""
+    try:
+        port = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a port number: {text!r}") from None
+    if not 0 <= port <= 65535:
+        raise argparse.ArgumentTypeError(f"port {port} is not in 0-65535")
+    return port
+
+
+def _positive(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
+    return value
+
+
 def _writable_dir(path: Path) -> None:
     try:
         path.mkdir(parents=True, exist_ok=True)
@@ -102,6 +123,9 @@ def cmd_train(args: argparse.Namespace) -> int:
 def cmd_run(args: argparse.Namespace) -> int:
     from swarm_nf_ros.ros.launch import LaunchOptions, launch
 
+    if args.foxglove is not None and args.in_process:
+        raise SwarmNfError("--foxglove starts the bridge as a process of its own: it runs "
+                           "without --in-process")
     scenario = _scenario(args)
     stamp = time.strftime("%Y%m%d-%H%M%S")
     out = Path(args.out) if args.out else Path("out") / f"run-{scenario.name}-{stamp}"
@@ -327,13 +351,13 @@ def build_parser() -> argparse.ArgumentParser:
                    help="record at normal CPU priority (default, as processes: the recorder "
                    "runs in SCHED_IDLE once it has matched every topic, and the world waits "
                    "for it when it falls behind)")
-    p.add_argument("--foxglove", nargs="?", type=int, const=8765, metavar="PORT",
+    p.add_argument("--foxglove", nargs="?", type=_port, const=8765, metavar="PORT",
                    help="serve the run's topics live over the Foxglove WebSocket protocol on "
                    "PORT (default 8765; 0: any free port, named in logs/foxglove_bridge.log)")
     p.add_argument("--foxglove-address", default="127.0.0.1", metavar="ADDR",
                    help="address the Foxglove server binds to (default 127.0.0.1: this machine "
                    "only)")
-    p.add_argument("--foxglove-backlog", type=int, default=1024, metavar="N",
+    p.add_argument("--foxglove-backlog", type=_positive, default=1024, metavar="N",
                    help="messages the Foxglove server queues per client before it drops that "
                    "client's oldest (default 1024)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")

@@ -148,3 +148,56 @@ def test_a_client_that_never_reads_does_not_stall_the_run(tmp_path, domain_id):
     summary = next(line for line in log.splitlines() if "served 1 client(s)" in line)
     assert summary.endswith("clients whose outbox overflowed (their oldest dropped): 1"), summary
     ws.close()
+
+
+def test_bad_foxglove_options_are_refused_in_one_line(tmp_path, capsys):
+    from swarm_nf_ros.cli import main
+
+    for argv, message in (
+        (["--foxglove", "70000"], "port 70000 is not in 0-65535"),
+        (["--foxglove", "x"], "not a port number: 'x'"),
+        (["--foxglove", "--foxglove-backlog", "0"], "must be >= 1, got 0"),
+        (["--foxglove", "--in-process"], "--foxglove starts the bridge as a process of its own"),
+    ):
+        assert main(["run", "--out", str(tmp_path / "out"), *argv]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert message in err[-1], err
+    assert not (tmp_path / "out").exists()
+
+
+def test_the_bridge_node_refuses_bad_parameters_and_subscribes_only_for_clients(domain_id):
+    import pytest
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.parameter import Parameter
+
+    from swarm_nf_ros.errors import ConfigError
+    from swarm_nf_ros.ros.foxglove_bridge import FoxgloveBridge
+    from swarm_nf_ros.ros.runtime import make_executor, spin_until
+
+    context = Context()
+    rclpy.init(context=context, domain_id=domain_id)
+    try:
+        for name, value, message in (("port", 70000, "parameter port: must be 0-65535"),
+                                     ("backlog", 0, "parameter backlog: must be >= 1"),
+                                     ("address", "", "parameter address: must not be empty")):
+            with pytest.raises(ConfigError, match=message):
+                FoxgloveBridge(context=context, parameter_overrides=[Parameter(name, value=value)])
+        bridge = FoxgloveBridge(context=context, parameter_overrides=[Parameter("port", value=0)])
+        executor = make_executor(context)
+        executor.add_node(bridge)
+        topics = lambda: {t for t, _ in bridge.get_subscriber_names_and_types_by_node(  # noqa: E731
+            "foxglove_bridge", "/")}
+        assert topics() == {"/swarm/episode"}  # no client: nothing but the events
+        ws, channels = _client(bridge.server.port, time.monotonic() + 20)
+        _subscribe(ws, channels, ["/swarm/poses"])
+        assert spin_until(executor, lambda: "/swarm/poses" in topics(), 10)
+        ws.close()
+        assert spin_until(executor, lambda: topics() == {"/swarm/episode"}, 10)
+        bridge.on_shutdown()
+        assert bridge.done.done() and "served 1 client(s)" in bridge.summary()
+        executor.remove_node(bridge)
+        bridge.destroy_node()
+        executor.shutdown()
+    finally:
+        rclpy.try_shutdown(context=context)
