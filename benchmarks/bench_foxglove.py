@@ -51,7 +51,7 @@ def _client(port: int, stalled: bool, deadline: float) -> ClientConnection:
                 raise SystemExit("the bridge never listened") from None
             time.sleep(0.05)
     ws = connect(f"ws://127.0.0.1:{port}", sock=sock, subprotocols=["foxglove.sdk.v1"],
-                 max_queue=1 if stalled else 64)
+                 max_queue=1 if stalled else 64, legacy=True)
     channels: dict[str, int] = {}
     while len(channels) < 10:
         msg = json.loads(ws.recv(timeout=30))
