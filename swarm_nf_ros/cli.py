@@ -15,6 +15,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from swarm_nf_ros.bag.mcap_file import COMPRESSIONS
 from swarm_nf_ros.config import BaselineConfig, ScenarioConfig
 from swarm_nf_ros.errors import ConfigError, SwarmNfError
 from swarm_nf_ros.results import read_results
@@ -48,6 +49,28 @@ def _scenario(args: argparse.Namespace, **experiment: Any) -> ScenarioConfig:
         args.scenario, args.config, args.set,
         episodes=getattr(args, "episodes", None), seed=getattr(args, "seed", None), **experiment,
     )
+
+
+def _port(text: str) -> int:
+    """A TCP port for argparse: 0-65535 (0: any free port)."""
+    try:
+        port = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a port number: {text!r}") from None
+    if not 0 <= port <= 65535:
+        raise argparse.ArgumentTypeError(f"port {port} is not in 0-65535")
+    return port
+
+
+def _positive(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
+    return value
+
 
 def _writable_dir(path: Path) -> None:
     try:
@@ -144,6 +167,9 @@ def cmd_run(args: argparse.Namespace) -> int:
         memory_available_mib,
     )
 
+    if args.foxglove is not None and args.in_process:
+        raise SwarmNfError("--foxglove starts the bridge as a process of its own: it runs "
+                           "without --in-process")
     scenario = _scenario(args)
     check_capacity(scenario.world.n_agents, args.in_process, memory_available_mib())
     _check_initial_learners(scenario)
@@ -172,6 +198,10 @@ def cmd_run(args: argparse.Namespace) -> int:
         bag_name=args.bag_name or "",
         background_recorder=not args.foreground_recorder,
         allow_foreign_publishers=args.allow_foreign_publishers,
+        recorder_params={"bag_compression": args.bag_compression},
+        foxglove=None if args.foxglove is None else {
+            "port": args.foxglove, "address": args.foxglove_address,
+            "backlog": args.foxglove_backlog},
     )
     code = launch(opts)
     if code == 0 and not args.no_eval:
@@ -369,6 +399,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--bag-root", default="msg_bags", metavar="DIR",
                    help="folder of the bags (default msg_bags)")
     p.add_argument("--bag-name", metavar="NAME", help="bag name (default <scenario>-<time>)")
+    p.add_argument("--bag-compression", choices=COMPRESSIONS, default=COMPRESSIONS[0],
+                   help="chunk compression of the bag, done by the recorder's process "
+                   "(default zstd, as rosbag2's MCAP writer)")
     p.add_argument("--foreground-recorder", action="store_true",
                    help="record at normal CPU priority (default, as processes: the recorder "
                    "runs in SCHED_IDLE once it has matched every topic, and the world waits "
@@ -377,6 +410,15 @@ def build_parser() -> argparse.ArgumentParser:
                    help="a node the publisher policy does not allow on a topic of the run is "
                    "logged and counted in run.json instead of stopping the run "
                    "(docs/security.md)")
+    p.add_argument("--foxglove", nargs="?", type=_port, const=8765, metavar="PORT",
+                   help="serve the run's topics live over the Foxglove WebSocket protocol on "
+                   "PORT (default 8765; 0: any free port, named in logs/foxglove_bridge.log)")
+    p.add_argument("--foxglove-address", default="127.0.0.1", metavar="ADDR",
+                   help="address the Foxglove server binds to (default 127.0.0.1: this machine "
+                   "only)")
+    p.add_argument("--foxglove-backlog", type=_positive, default=1024, metavar="N",
+                   help="messages the Foxglove server queues per client before it drops that "
+                   "client's oldest (default 1024)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--no-eval", action="store_true",
                    help="skip the greedy evaluation of the saved learners after the run")

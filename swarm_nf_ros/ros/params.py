@@ -14,6 +14,7 @@ from rclpy.exceptions import InvalidParameterTypeException, ParameterUninitializ
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+from swarm_nf_ros.bag.mcap_file import COMPRESSIONS, Compression
 from swarm_nf_ros.config import ScenarioConfig, apply_overrides
 from swarm_nf_ros.errors import ConfigError
 from swarm_nf_ros.ros.lockstep import LockstepConfig
@@ -22,10 +23,12 @@ from swarm_nf_ros.scenarios import resolve
 __all__ = [
     "AgentSettings",
     "GuardSettings",
+    "BridgeSettings",
     "RecorderSettings",
     "WorldSettings",
     "initial_learner",
     "read_agent_settings",
+    "read_bridge_settings",
     "read_recorder_settings",
     "read_world_settings",
 ]
@@ -58,6 +61,8 @@ _WORLD_PARAMS: dict[str, tuple[Any, str]] = {
                         "(below the writers' 100-step history); 0: never wait for it"),
     "recorder_timeout": (5.0, "wall seconds the world waits on a recorder that writes nothing "
                          "before it steps on without waiting for it again"),
+    "marker_every": (10, "publish the agents' markers on /swarm/markers every this many steps "
+                     "(and at each episode's end); 0: none (the arena's still once per episode)"),
 }
 _AGENT_PARAMS: dict[str, tuple[Any, str]] = {
     "learning": (True, "false freezes the learner's weights (evaluation)"),
@@ -76,6 +81,7 @@ _RECORDER_PARAMS: dict[str, tuple[Any, str]] = {
                    "SCHED_IDLE (only for a recorder in a process of its own)"),
     "writer_process": (False, "write the bag from a child process (for a recorder that "
                        "shares an executor with the lockstep nodes)"),
+    "bag_compression": (COMPRESSIONS[0], f"chunk compression: {', '.join(COMPRESSIONS)}"),
 }
 
 
@@ -93,6 +99,8 @@ class WorldSettings:
     lockstep: LockstepConfig
     """How the world steps (mode, timeouts, the recorder window)."""
     guard: GuardSettings = GuardSettings()
+    marker_every: int = 10
+    """Steps between two frames of the agents' markers; 0: none."""
 
 
 @dataclass(frozen=True)
@@ -104,6 +112,8 @@ class RecorderSettings:
     """Empty: ``<scenario>-<time>``."""
     background: bool
     writer_process: bool
+    bag_compression: Compression
+    """The MCAP chunks' compression (zstd, lz4 or none)."""
     guard: GuardSettings = GuardSettings()
 
 
@@ -181,11 +191,20 @@ def read_world_settings(node: Node) -> WorldSettings:
         )
     except ConfigError as exc:  # its fields are named as the parameters are
         raise ConfigError(f"parameter {exc}") from None
-    return WorldSettings(scenario=scenario, lockstep=lockstep, guard=_guard(values))
+    if values["marker_every"] < 0:
+        raise ConfigError(f"parameter marker_every: must be >= 0, got {values['marker_every']}")
+    return WorldSettings(
+        scenario=scenario, lockstep=lockstep, guard=_guard(values),
+        marker_every=values["marker_every"],
+    )
 
 
 def read_recorder_settings(node: Node) -> RecorderSettings:
     values = _declare(node, {**_SCENARIO_PARAMS, **_GUARD_PARAMS, **_RECORDER_PARAMS})
+    compression = values["bag_compression"]
+    if compression not in COMPRESSIONS:
+        raise ConfigError(f"parameter bag_compression: must be one of {', '.join(COMPRESSIONS)}, "
+                          f"got {compression!r}")
     return RecorderSettings(
         scenario=_scenario(values),
         bag_root=values["bag_root"],
@@ -193,6 +212,7 @@ def read_recorder_settings(node: Node) -> RecorderSettings:
         background=values["background"],
         writer_process=values["writer_process"],
         guard=_guard(values),
+        bag_compression=compression,
     )
 
 
@@ -240,3 +260,32 @@ def read_agent_settings(node: Node, index: int) -> AgentSettings:
         guard=_guard(values),
         step_period_ns=round(values["step_period"] * 1e9),
     )
+
+
+_BRIDGE_PARAMS: dict[str, tuple[Any, str]] = {
+    "port": (8765, "TCP port of the Foxglove WebSocket server (0: any free port)"),
+    "address": ("127.0.0.1", "address the server binds to (127.0.0.1: this machine only)"),
+    "backlog": (1024, "messages the server queues per client before it drops that client's "
+                "oldest"),
+}
+
+
+@dataclass(frozen=True)
+class BridgeSettings:
+    scenario: ScenarioConfig
+    """The run's scenario: which topics there are."""
+    port: int
+    address: str
+    backlog: int
+
+
+def read_bridge_settings(node: Node) -> BridgeSettings:
+    values = _declare(node, {**_SCENARIO_PARAMS, **_BRIDGE_PARAMS})
+    if not 0 <= values["port"] <= 65535:
+        raise ConfigError(f"parameter port: must be 0-65535, got {values['port']}")
+    if values["backlog"] < 1:
+        raise ConfigError(f"parameter backlog: must be >= 1, got {values['backlog']}")
+    if not values["address"]:
+        raise ConfigError("parameter address: must not be empty")
+    return BridgeSettings(scenario=_scenario(values), port=values["port"],
+                          address=values["address"], backlog=values["backlog"])

@@ -51,6 +51,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile
 from rclpy.subscription import Subscription
 from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
+from visualization_msgs.msg import MarkerArray
 
 from swarm_nf_ros.bag.description import LOST_MESSAGES, RunDescription
 from swarm_nf_ros.bag.writer import BagSink, BagWriter, QosSpec
@@ -66,6 +67,7 @@ from swarm_nf_ros.ros.topics import (
     CLOCK,
     EPISODE,
     EVENT_QOS,
+    MARKERS,
     POSES,
     PROGRESS_QOS,
     RECORDER_PROGRESS,
@@ -128,6 +130,7 @@ def system_topics(n_agents: int) -> list[tuple[str, type, QoSProfile]]:
         (CLOCK, Clock, STEP_QOS),
         (POSES, PoseArray, STEP_QOS),
         (EPISODE, DiagnosticArray, EVENT_QOS),
+        (MARKERS, MarkerArray, STEP_QOS),
     ]
     for i in range(n_agents):
         topics += [
@@ -163,8 +166,8 @@ class RecorderNode(Node):
         name = s.bag_name or default_bag_name(s.scenario.name)
         custom = RunDescription.of_scenario(s.scenario).custom_data()
         self.writer: BagSink = (
-            BagWriterProcess(s.bag_root, name, custom) if s.writer_process
-            else BagWriter(s.bag_root, name, custom)
+            BagWriterProcess(s.bag_root, name, custom, s.bag_compression) if s.writer_process
+            else BagWriter(s.bag_root, name, custom, s.bag_compression)
         )
         self.lost: dict[str, int] = {}
         """Messages DDS reported lost to the recorder, per topic (also in the bag's metadata)."""

@@ -17,6 +17,7 @@ from rclpy.qos import (
 from swarm_nf_ros.ros.names import (
     CLOCK,
     EPISODE,
+    MARKERS,
     POSES,
     RECORDER_PROGRESS,
     STEP_HISTORY,
@@ -34,7 +35,9 @@ __all__ = [
     "EVENT_QOS",
     "INPUT_DEPTH",
     "input_qos",
+    "MARKERS",
     "POSES",
+    "SCENE_QOS",
     "PROGRESS_QOS",
     "RECORDER_PROGRESS",
     "STEP_QOS",
@@ -84,3 +87,11 @@ def input_qos(qos: QoSProfile) -> QoSProfile:
     so it matches the same writers)."""
     return QoSProfile(history=qos.history, depth=max(qos.depth, INPUT_DEPTH),
                       reliability=qos.reliability, durability=qos.durability)
+SCENE_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
+"""The arena's markers on /swarm/markers, sent once per episode by a writer of their own: a
+viewer that joins late still gets the latest (the per-step markers go with STEP_QOS)."""

@@ -3,19 +3,22 @@
 import json
 import time
 
+import pytest
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
 from swarm_nf_ros.bag.commands import episodes
 from swarm_nf_ros.bag.reader import BagReader, decoded
+from swarm_nf_ros.errors import ConfigError
 from swarm_nf_ros.ros.events import EpisodeRecord
 from swarm_nf_ros.ros.testing import running_system
 
 
-def _recorded_run(tmp_path, domain_id, name, seed=4, agent_params=None):
+def _recorded_run(tmp_path, domain_id, name, seed=4, agent_params=None, recorder_params=None):
     with running_system("paper-b-individual", episodes=3, seed=seed,
                         overrides=["world.max_steps=150"], domain_id=domain_id,
-                        agent_params=agent_params, bag_root=tmp_path, bag_name=name) as system:
+                        agent_params=agent_params, bag_root=tmp_path, bag_name=name,
+                        recorder_params=recorder_params) as system:
         result = system.wait_finished(timeout_s=60)
     assert result.error is None and result.bag == tmp_path / name
     return result.bag, list(result.episodes)
@@ -31,7 +34,7 @@ def test_recorded_bag_decodes_and_matches_the_episode_events(tmp_path, domain_id
         for conn, _, raw in reader.messages():
             reader.deserialize(raw, conn.msgtype)
             counts[conn.topic] = counts.get(conn.topic, 0) + 1
-    assert topics == {"/clock", "/swarm/poses", "/swarm/episode", *(
+    assert topics == {"/clock", "/swarm/poses", "/swarm/episode", "/swarm/markers", *(
         f"/agent_{i}/{t}" for i in range(2) for t in ("reward", "action", "diagnostics"))}
     steps = sum(r.steps for r in records)
     # One pose per step plus one per episode start.
@@ -84,8 +87,20 @@ def test_bag_plot_and_export_from_a_recorded_run(tmp_path, domain_id, capsys):
 
     bag, records = _recorded_run(tmp_path, domain_id, "pics")
     assert main(["bag", "plot", str(bag), "--out", str(tmp_path / "png"), "--episodes", "1,3"]) == 0
-    for name in ("learning_curve", "routes_ep1", "routes_ep3", "fuzzy_growth", "distance"):
+    for name in ("learning_curve", "routes_ep1", "routes_ep3", "fuzzy_growth", "distance",
+                 "markers_ep1", "markers_ep3"):
         assert (tmp_path / "png" / f"{name}.png").read_bytes()[:4] == b"\x89PNG"
+    # The markers drawn are the recorded ones: every 10th step of the episode and its last.
+    from swarm_nf_ros.bag.plot import _episode_markers
+
+    found = _episode_markers(bag, {1, 3})
+    for e in (1, 3):
+        arena, frames = found[e]
+        steps = records[e - 1].steps
+        assert [k for k, _ in frames] == sorted({*range(0, steps + 1, 10), steps})
+        assert {m.ns for m in arena} == {"arena"}
+        assert {m.ns for _, ms in frames for m in ms} == {"agents", "labels", "band", "centre",
+                                                        "trails"}
     capsys.readouterr()
     assert main(["bag", "export", str(bag), "--topic", "/agent_0/reward", "--csv"]) == 0
     lines = capsys.readouterr().out.strip().splitlines()
@@ -100,3 +115,24 @@ def test_bag_plot_and_export_from_a_recorded_run(tmp_path, domain_id, capsys):
     objects = [json.loads(line) for line in capsys.readouterr().out.splitlines()]
     assert len(objects) == travelled + len(records)
     assert objects[0]["vector.y"] == 0.0 and objects[0]["header.stamp.sec"] == 0
+
+
+def test_the_recorder_compresses_as_asked_also_from_its_writer_process(tmp_path, domain_id):
+    from mcap.reader import make_reader
+
+    def chunk_compressions(bag):
+        with open(next(bag.glob("*.mcap")), "rb") as fh:
+            return {c.compression for c in make_reader(fh).get_summary().chunk_indexes}
+
+    zstd, records = _recorded_run(tmp_path, domain_id, "zstd")  # the default
+    lz4, _ = _recorded_run(tmp_path, domain_id, "lz4", recorder_params={
+        "bag_compression": "lz4", "writer_process": True})
+    assert chunk_compressions(zstd) == {"zstd"} and chunk_compressions(lz4) == {"lz4"}
+    rows, damage = episodes(lz4)
+    assert not damage and [r.steps for r in rows] == [r.steps for r in records]
+
+
+def test_a_bad_bag_compression_parameter_is_refused(tmp_path, domain_id):
+    with pytest.raises(ConfigError, match="parameter bag_compression: must be one of zstd, lz4, "
+                       "none, got 'gzip'"):
+        _recorded_run(tmp_path, domain_id, "bad", recorder_params={"bag_compression": "gzip"})
