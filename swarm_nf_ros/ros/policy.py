@@ -3,7 +3,8 @@
 A run's topics each have one rightful publisher (the topic table in README.md):
 
 - ``/clock``, ``/swarm/poses``, ``/swarm/episode``, ``/swarm/markers`` and every
-  ``/agent_<i>/reward``: the node ``world`` in namespace ``/``;
+  ``/agent_<i>/reward``: the node ``world`` in namespace ``/`` (on ``/swarm/markers`` with two
+  writers: the arena's, transient-local, and the agents');
 - ``/agent_<i>/action`` and ``/agent_<i>/diagnostics``: the node ``agent_<i>`` in namespace
   ``/agent_<i>``;
 - ``/recorder/progress``: the node ``recorder`` in namespace ``/``.
@@ -134,6 +135,10 @@ class PublisherPolicy:
         index, leaf = parsed
         return WORLD if topic == reward_topic(index) else agent_node_id(index)
 
+    def writers(self, topic: str) -> int:
+        """How many publishers the rightful node has on ``topic``."""
+        return 2 if topic == MARKERS else 1
+
     def topics(self) -> tuple[str, ...]:
         """Every topic of the run."""
         out = [CLOCK, POSES, EPISODE, MARKERS, RECORDER_PROGRESS]
@@ -159,11 +164,11 @@ class PublisherPolicy:
             raise ValueError(f"{topic}: not a topic of the run")
         foreign: list[Foreign] = []
         pending = False
-        rightful = 0
+        rightful, writers = 0, self.writers(topic)
         for namespace, name in publishers:
             if (namespace, name) == allowed:
                 rightful += 1
-                if rightful > 1:
+                if rightful > writers:
                     foreign.append(Foreign(topic, namespace, name, allowed, duplicate=True))
             elif name == UNKNOWN_NAME and not settled:
                 pending = True

@@ -55,3 +55,12 @@ def test_an_unnamed_publisher_is_pending_until_settled_then_foreign():
     assert pending.pending and not pending.foreign and not pending.ok
     (foreign,) = POLICY.judge("/swarm/poses", [WORLD, unnamed], settled=True).foreign
     assert foreign.unnamed and "announced no ROS node name" in foreign.describe()
+
+
+def test_the_world_has_two_writers_on_the_markers_and_a_third_is_foreign():
+    policy = PublisherPolicy(2)
+    world = ("/", "world")
+    assert policy.judge("/swarm/markers", [world, world]).ok
+    verdict = policy.judge("/swarm/markers", [world, world, world])
+    assert len(verdict.foreign) == 1 and verdict.foreign[0].duplicate
+    assert not policy.judge("/swarm/poses", [world, world]).ok
