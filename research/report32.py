@@ -1,12 +1,13 @@
 """The Section 3.2 tables of docs/section32.md, from the final runs' results.json files.
 
-    python research/report32.py ROOT [--block 10]
+    python research/report32.py ROOT [--block 10] [--more ROOT2]
 
 ROOT holds ``<preset>/results.json`` for the four presets (``make section32`` writes them, 20
 runs each: seeds 0-19). Prints, as markdown: the criteria per preset and block of ``--block``
 seeds (seeds 0-9 chose the settings, 10-19 are held out),
-the paper's claims (swarm against individual, permutation test over all runs, effect size as the
-difference of means and Cliff's delta) and the fuzzy nets' sizes.
+the paper's claims (swarm against individual, permutation tests over all runs on the values and
+on their ranks, effect size as the difference of means and Cliff's delta) and the fuzzy nets'
+sizes. ``--more ROOT2`` (the same layout, further seeds) adds their runs to the claims.
 """
 
 from __future__ import annotations
@@ -30,6 +31,21 @@ def cliffs_delta(a: Sequence[float], b: Sequence[float]) -> float:
     gt = sum(x > y for x in a for y in b)
     lt = sum(x < y for x in a for y in b)
     return (gt - lt) / (len(a) * len(b))
+
+
+def ranks(values: Sequence[float]) -> list[float]:
+    """1-based ranks, ties sharing their mean rank."""
+    order = sorted(range(len(values)), key=lambda i: values[i])
+    out = [0.0] * len(values)
+    i = 0
+    while i < len(order):
+        j = i
+        while j + 1 < len(order) and values[order[j + 1]] == values[order[i]]:
+            j += 1
+        for k in range(i, j + 1):
+            out[order[k]] = (i + j) / 2 + 1
+        i = j + 1
+    return out
 
 
 def _median(values: Sequence[float | None]) -> str:
@@ -61,15 +77,15 @@ def criteria_table(root: Path, block: int) -> str:
     return "\n".join(lines)
 
 
-def claims_table(root: Path) -> str:
+def claims_table(roots: Sequence[Path]) -> str:
     lines = [
         "| claim | arena | individual (mean) | swarm (mean) | difference | Cliff's delta | p |"
-        " runs |",
-        "|---|---|---|---|---|---|---|---|",
+        " p on ranks | runs |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for arena, name in (("paper-I", "open square"), ("paper-II", "maze")):
-        _, ind = _runs(root, f"{arena}-individual")
-        _, swa = _runs(root, f"{arena}-swarm")
+        ind = [r for root in roots for r in _runs(root, f"{arena}-individual")[1]]
+        swa = [r for root in roots for r in _runs(root, f"{arena}-swarm")[1]]
         rows = [
             ("greedy route (last arrival, steps)", greedy_value),
             ("trials to converge", converge_value),
@@ -79,9 +95,12 @@ def claims_table(root: Path) -> str:
             a = [value(r) for r in ind]
             b = [value(r) for r in swa]
             ma, mb = statistics.fmean(a), statistics.fmean(b)
+            rk = ranks(a + b)
+            p_rank = permutation_p(rk[len(a):], rk[:len(a)])
             lines.append(
                 f"| {claim} | {name} | {ma:.3g} | {mb:.3g} | {mb - ma:+.3g} "
-                f"| {cliffs_delta(b, a):+.2f} | {permutation_p(b, a):.3g} | {len(a)} + {len(b)} |"
+                f"| {cliffs_delta(b, a):+.2f} | {permutation_p(b, a):.2g} | {p_rank:.2g} "
+                f"| {len(a)} + {len(b)} |"
             )
     return "\n".join(lines)
 
@@ -115,9 +134,13 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("root", type=Path)
     p.add_argument("--block", type=int, default=10, help="runs per block of seeds")
+    p.add_argument("--more", type=Path, help="the same presets on further seeds")
     args = p.parse_args(argv)
     print(criteria_table(args.root, args.block), end="\n\n")
-    print(claims_table(args.root), end="\n\n")
+    print(claims_table([args.root]), end="\n\n")
+    if args.more:
+        print(criteria_table(args.more, args.block), end="\n\n")
+        print(claims_table([args.root, args.more]), end="\n\n")
     print(band_check(args.root), end="\n\n")
     print(net_table(args.root))
     return 0

@@ -16,6 +16,21 @@ from pathlib import Path
 from criteria import load, summary
 
 
+CHOSEN = ("learner.v_init=100", "learner.coefficients=net", "learner.crash_critic=skip",
+          "learner.repeat_heat=1.0")
+"""The chosen learner (the Section 3.2 presets' TABLE_II); a row with all four shows "C"."""
+
+
+def _shown(overrides: list[str]) -> str:
+    """The overrides, with "C" for the chosen learner's four settings; a row that sets all four
+    keys shows "C" and the ones it sets otherwise."""
+    keys = {c.split("=")[0] for c in CHOSEN}
+    if keys <= {o.split("=")[0] for o in overrides}:
+        rest = [o for o in overrides if o not in CHOSEN]
+        return " ".join(["C"] + [f"`{o}`" for o in rest])
+    return " ".join(f"`{o}`" for o in overrides)
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("root")
@@ -31,7 +46,8 @@ def main(argv: list[str] | None = None) -> int:
         if not files:
             continue
         overrides = (variant / "overrides.txt").read_text().split() if (variant / "overrides.txt").exists() else []
-        shown = " ".join(f"`{o}`" for o in overrides) or "(the presets as they were)"
+        shown = _shown(overrides) or "(the presets as they were)"
+        name = variant.name
         for f in files:
             shortest, runs = load([f])
             s = summary(shortest, runs)
@@ -40,9 +56,10 @@ def main(argv: list[str] | None = None) -> int:
             episodes = len(json.loads(f.read_text())["runs"][0]["episode_steps"])
             band = "-" if s["in_band_mean"] is None else f"{s['in_band_mean']:.2f}"
             preset = f.parent.name.rsplit("-s", 1)[0]
-            print(f"| {variant.name} | {shown} | {preset} | {s['runs']} x {episodes} | "
+            print(f"| {name} | {shown} | {preset} | {s['runs']} x {episodes} | "
                   f"{s['trapped']} | {s['greedy_ok']} | {band} | {s['capped']} |")
             shown = "(as above)"
+            name = ""
     return 0
 
 

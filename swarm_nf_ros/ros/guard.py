@@ -78,7 +78,8 @@ class PublisherGuard:
         if held is not None:
             held.append(deliver)
             return
-        if publisher_count <= self.policy.writers(topic) or self._cleared.get(topic) == publisher_count:
+        writers = self.policy.writers(topic)
+        if publisher_count <= writers or self._cleared.get(topic) == publisher_count:
             deliver()
             return
         if self._clear(topic, time.monotonic()):
