@@ -48,6 +48,11 @@ def ranks(values: Sequence[float]) -> list[float]:
     return out
 
 
+def _p(p: float) -> str:
+    """A permutation test's p; 0 hits of its 100,000 draws reads "< 1e-05"."""
+    return "< 1e-05" if p == 0 else f"{p:.2g}"
+
+
 def _median(values: Sequence[float | None]) -> str:
     known = [v for v in values if v is not None]
     return "-" if not known else f"{statistics.median(known):g}"
@@ -99,7 +104,7 @@ def claims_table(roots: Sequence[Path]) -> str:
             p_rank = permutation_p(rk[len(a):], rk[:len(a)])
             lines.append(
                 f"| {claim} | {name} | {ma:.3g} | {mb:.3g} | {mb - ma:+.3g} "
-                f"| {cliffs_delta(b, a):+.2f} | {permutation_p(b, a):.2g} | {p_rank:.2g} "
+                f"| {cliffs_delta(b, a):+.2f} | {_p(permutation_p(b, a))} | {_p(p_rank)} "
                 f"| {len(a)} + {len(b)} |"
             )
     return "\n".join(lines)
