@@ -37,6 +37,7 @@ from swarm_nf_ros.ros.topics import (
     agent_name,
     agent_namespace,
 )
+from swarm_nf_ros.ros.watchdog import WorldWatchdog
 from swarm_nf_ros.seeding import agent_rng
 
 __all__ = ["AgentNode", "main"]
@@ -80,6 +81,9 @@ class AgentNode(Node):
         self._episode = 0
         self._pairing: StampPairing[tuple[float, ...]] = StampPairing()
         self._done_at: float | None = None
+        self._watchdog = WorldWatchdog(s.world_timeout, time.monotonic())
+        if s.world_timeout:
+            self.create_timer(min(0.25, s.world_timeout / 4), self._watch_world)
 
         self._action_pub = self.create_publisher(TwistStamped, "action", STEP_QOS)
         self._diag_pub = (
@@ -118,6 +122,7 @@ class AgentNode(Node):
     # --- messages in ------------------------------------------------------------------------
 
     def _on_poses(self, msg: PoseArray) -> None:
+        self._watchdog.heard(time.monotonic())
         ns = convert.stamp_ns(msg.header.stamp)
         poses = convert.poses_from_msg(msg)
         if self.index >= len(poses):
@@ -128,9 +133,11 @@ class AgentNode(Node):
                                                        self.index)))
 
     def _on_reward(self, msg: Vector3Stamped) -> None:
+        self._watchdog.heard(time.monotonic())
         self._learn(self._pairing.add_reward(*convert.reward_from_msg(msg)))
 
     def _on_event(self, msg: DiagnosticArray) -> None:
+        self._watchdog.heard(time.monotonic())
         try:
             _, event = convert.event_from_msg(msg)
         except EventError as exc:
@@ -139,6 +146,21 @@ class AgentNode(Node):
         if isinstance(event, (RunFinished, RunAborted)) and not self.done.done():
             self._save()
             self.done.set_result(event.kind.value)
+
+    def _watch_world(self) -> None:
+        """A world gone silent for ``world_timeout`` (killed, or on a host that went away)
+        ends this agent: it saves its learner and exits with the reason (exit 1)."""
+        watchdog = self._watchdog
+        if self.done.done():
+            return
+        seen = not watchdog.contact and self.count_publishers(POSES) > 0
+        silence = watchdog.expired(time.monotonic(), seen)
+        if silence is None:
+            return
+        self._save()
+        saved = f"; learner saved to {self.settings.checkpoint}" if self.settings.checkpoint else ""
+        self.error = watchdog.reason(silence) + saved
+        self.done.set_result("orphaned")
 
     # --- the learner ------------------------------------------------------------------------
 
@@ -177,7 +199,7 @@ class AgentNode(Node):
         )
 
     error: str | None = None
-    """An agent never fails a run by itself; the world reports lost agents."""
+    """Set only when the world went silent (``world_timeout``); the world reports lost agents."""
 
     def ready_to_exit(self) -> bool:
         """A moment after the end, so that DDS acknowledges what this reader received and the

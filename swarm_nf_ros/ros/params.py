@@ -16,6 +16,7 @@ from rclpy.parameter import Parameter
 from swarm_nf_ros.config import ScenarioConfig, apply_overrides
 from swarm_nf_ros.errors import ConfigError
 from swarm_nf_ros.ros.lockstep import LockstepConfig
+from swarm_nf_ros.ros.watchdog import check_world_timeout
 from swarm_nf_ros.scenarios import resolve
 
 __all__ = [
@@ -48,6 +49,8 @@ _WORLD_PARAMS: dict[str, tuple[Any, str]] = {
     "recorder_timeout": (5.0, "wall seconds the world waits on a recorder that writes nothing "
                          "before it steps on without waiting for it again"),
 }
+_WORLD_TIMEOUT = ("seconds without a message from the world after which this node ends by "
+                  "itself (an agent saves its learner first); 0: wait for ever")
 _AGENT_PARAMS: dict[str, tuple[Any, str]] = {
     "learning": (True, "false freezes the learner's weights (evaluation)"),
     "greedy": (False, "select actions by argmax instead of the Boltzmann policy (Eq. 6)"),
@@ -57,6 +60,7 @@ _AGENT_PARAMS: dict[str, tuple[Any, str]] = {
     "diagnostics": (True, "publish TD error, V and net size after every update"),
     "recorder": (False, "a recorder records the run: subscribe to the poses (which the world "
                  "waits on) only once the recorder is matched on this agent's topics"),
+    "world_timeout": (10.0, _WORLD_TIMEOUT),
 }
 _RECORDER_PARAMS: dict[str, tuple[Any, str]] = {
     "bag_root": ("msg_bags", "folder of the bags"),
@@ -65,6 +69,7 @@ _RECORDER_PARAMS: dict[str, tuple[Any, str]] = {
                    "SCHED_IDLE (only for a recorder in a process of its own)"),
     "writer_process": (False, "write the bag from a child process (for a recorder that "
                        "shares an executor with the lockstep nodes)"),
+    "world_timeout": (10.0, _WORLD_TIMEOUT),
 }
 
 
@@ -84,6 +89,8 @@ class RecorderSettings:
     """Empty: ``<scenario>-<time>``."""
     background: bool
     writer_process: bool
+    world_timeout: float = 10.0
+    """Seconds without a message from the world before the recorder closes its bag and ends."""
 
 
 @dataclass(frozen=True)
@@ -96,6 +103,8 @@ class AgentSettings:
     resume_from: str
     diagnostics: bool
     recorder: bool
+    world_timeout: float = 10.0
+    """Seconds without a message from the world before the agent saves and ends."""
 
 
 def _declare(node: Node, params: dict[str, tuple[Any, str]]) -> dict[str, Any]:
@@ -165,6 +174,7 @@ def read_recorder_settings(node: Node) -> RecorderSettings:
         bag_name=values["bag_name"],
         background=values["background"],
         writer_process=values["writer_process"],
+        world_timeout=check_world_timeout(values["world_timeout"]),
     )
 
 
@@ -188,4 +198,5 @@ def read_agent_settings(node: Node, index: int) -> AgentSettings:
         resume_from=values["resume_from"],
         diagnostics=values["diagnostics"],
         recorder=values["recorder"],
+        world_timeout=check_world_timeout(values["world_timeout"]),
     )

@@ -70,6 +70,7 @@ from swarm_nf_ros.ros.topics import (
     diagnostics_topic,
     reward_topic,
 )
+from swarm_nf_ros.ros.watchdog import WorldWatchdog
 
 __all__ = ["RecorderNode", "default_bag_name", "main", "system_topics"]
 
@@ -180,6 +181,9 @@ class RecorderNode(Node):
         self.error: str | None = None
         self._ended_at: float | None = None
         self._last_message_at = time.monotonic()
+        self._watchdog = WorldWatchdog(s.world_timeout, self._last_message_at)
+        if s.world_timeout:
+            self.create_timer(min(0.25, s.world_timeout / 4), self._watch_world)
         self._join_timer = self.create_timer(0.01, self._join_poses)
         self.create_timer(DRAIN_PERIOD_S, self._drain)
         self.create_timer(0.05, self._check_end)
@@ -220,7 +224,8 @@ class RecorderNode(Node):
                 clock = data
         self.writer.flush()
         self._last_message_at = time.monotonic()
-        if clock is not None:
+        if clock is not None:  # /clock: only the world sends it
+            self._watchdog.heard(self._last_message_at)
             self._progress.publish(convert.clock_msg(convert.clock_ns_from_cdr(clock)))
 
     def _on_lost(self, topic: str, status: Any) -> None:
@@ -253,6 +258,7 @@ class RecorderNode(Node):
             self.get_logger().info(_into_background())
 
     def _on_event(self, msg: DiagnosticArray) -> None:
+        self._watchdog.heard(time.monotonic())
         try:
             _, event = convert.event_from_msg(msg)
         except EventError as exc:
@@ -268,6 +274,20 @@ class RecorderNode(Node):
             return
         if time.monotonic() - max(self._ended_at, self._last_message_at) > _GRACE_S:
             self.on_shutdown()
+
+    def _watch_world(self) -> None:
+        """A world gone silent for ``world_timeout`` ends the recording: the bag is closed
+        with what it holds and the recorder exits with the reason (exit 1)."""
+        watchdog = self._watchdog
+        if self.done.done():
+            return
+        seen = not watchdog.contact and self.count_publishers(CLOCK) > 0
+        silence = watchdog.expired(time.monotonic(), seen)
+        if silence is None:
+            return
+        self.on_shutdown()
+        reason = f"{watchdog.reason(silence)}; closed {self.writer.folder}"
+        self.error = reason if self.error is None else f"{reason}; {self.error}"
 
     def ready_to_exit(self) -> bool:
         return True
