@@ -126,11 +126,21 @@ def cmd_run(args: argparse.Namespace) -> int:
         bag_root=None if args.no_record else Path(args.bag_root),
         bag_name=args.bag_name or "",
         background_recorder=not args.foreground_recorder,
+        respawn=_respawn_limit(args),
     )
     code = launch(opts)
     if code == 0 and not args.no_eval:
         _evaluate_run(scenario, out)
     return code
+
+
+def _respawn_limit(args: argparse.Namespace) -> int:
+    """``--respawn K``: K >= 0, and only for nodes as processes."""
+    if args.respawn < 0:
+        raise SwarmNfError(f"--respawn: must be >= 0, got {args.respawn}")
+    if args.respawn and args.in_process:
+        raise SwarmNfError("--respawn restarts agent processes: not with --in-process")
+    return int(args.respawn)
 
 
 def _evaluate_run(scenario: ScenarioConfig, out: Path) -> None:
@@ -320,6 +330,9 @@ def build_parser() -> argparse.ArgumentParser:
                    "runs in SCHED_IDLE once it has matched every topic, and the world waits "
                    "for it when it falls behind)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--respawn", type=int, default=0, metavar="K",
+                   help="start a dead agent's process again from its latest checkpoint, at "
+                   "most K times per agent; the world holds the lockstep meanwhile")
     p.add_argument("--no-eval", action="store_true",
                    help="skip the greedy evaluation of the saved learners after the run")
     p.set_defaults(func=cmd_run)

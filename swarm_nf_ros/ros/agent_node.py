@@ -24,11 +24,19 @@ from rclpy.task import Future
 from swarm_nf_ros.core.actor_critic import FuzzyActorCritic
 from swarm_nf_ros.core.observation import input_size, observe
 from swarm_nf_ros.ros import convert
-from swarm_nf_ros.ros.events import EventError, RunAborted, RunFinished
+from swarm_nf_ros.ros.events import (
+    AgentBack,
+    AgentMissing,
+    EventError,
+    RunAborted,
+    RunFinished,
+)
 from swarm_nf_ros.ros.pairing import Paired, StampPairing
 from swarm_nf_ros.ros.params import AgentSettings, read_agent_settings
+from swarm_nf_ros.ros.rejoin import RejoinGate, learner_digest
 from swarm_nf_ros.ros.runtime import node_main
 from swarm_nf_ros.ros.topics import (
+    ACTION_QOS,
     EPISODE,
     EVENT_QOS,
     POSES,
@@ -68,7 +76,9 @@ class AgentNode(Node):
         seed = s.scenario.experiment.seed
         rng = agent_rng(seed, index)
         if s.resume_from:
-            self.learner = FuzzyActorCritic.load(s.resume_from, s.scenario.learner, rng)
+            # A new process in a run in progress goes on with its predecessor's random stream.
+            self.learner = FuzzyActorCritic.load(
+                s.resume_from, s.scenario.learner, None if s.rejoin else rng)
         else:
             self.learner = FuzzyActorCritic(
                 s.scenario.learner, input_size(s.scenario.learner.inputs), rng
@@ -79,13 +89,17 @@ class AgentNode(Node):
         """Completes when the world announces the end of the run (result: the event kind)."""
         self.episodes_done = 0
         self._episode = 0
-        self._pairing: StampPairing[tuple[float, ...]] = StampPairing()
+        self._pairing: StampPairing[tuple[float, ...]] | RejoinGate[tuple[float, ...]] = (
+            RejoinGate(index, s.rejoin) if s.rejoin else StampPairing())
+        self._rejoining = s.rejoin > 0
+        """The next step is where this new process comes in (see swarm_nf_ros.ros.rejoin)."""
+        self._updates = 0
         self._done_at: float | None = None
         self._watchdog = WorldWatchdog(s.world_timeout, time.monotonic())
         if s.world_timeout:
             self.create_timer(min(0.25, s.world_timeout / 4), self._watch_world)
 
-        self._action_pub = self.create_publisher(TwistStamped, "action", STEP_QOS)
+        self._action_pub = self.create_publisher(TwistStamped, "action", ACTION_QOS)
         self._diag_pub = (
             self.create_publisher(DiagnosticArray, "diagnostics", STEP_QOS)
             if s.diagnostics
@@ -102,6 +116,8 @@ class AgentNode(Node):
             f"{s.scenario.name}: agent {index} of {s.scenario.world.n_agents}, seed {seed}, "
             f"learning {'on' if s.learning else 'off'}"
             + (f", resumed from {s.resume_from}" if s.resume_from else "")
+            + (f"; new process {s.rejoin} of a run in progress, learner sha256 "
+               f"{learner_digest(self.learner.state_arrays())}" if s.rejoin else "")
         )
 
     def _join_poses(self) -> None:
@@ -143,6 +159,10 @@ class AgentNode(Node):
         except EventError as exc:
             self.get_logger().warning(f"ignored episode event: {exc}", throttle_duration_sec=5.0)
             return
+        if isinstance(event, AgentMissing):
+            self._watchdog.quiet_for(time.monotonic(), event.wait_s)
+        if isinstance(event, AgentBack) and isinstance(self._pairing, RejoinGate):
+            self._learn(self._pairing.on_back(event))
         if isinstance(event, (RunFinished, RunAborted)) and not self.done.done():
             self._save()
             self.done.set_result(event.kind.value)
@@ -169,15 +189,29 @@ class AgentNode(Node):
         act while travelling) on every other step."""
         learner = self.learner
         for step in steps:
+            if self._rejoining:
+                self._rejoining = False
+                self.get_logger().info(f"rejoined at episode {step.episode}, {step.ns} ns")
+                if step.status is Status.TRAVELLING:  # mid-episode: from this state on
+                    self._episode = step.episode
+                    learner.reset(step.x)
+                    self._act(step.ns)
+                    continue
+                if step.status is not Status.START:
+                    continue
             if step.status is Status.START:
                 self._episode = step.episode
                 learner.reset(step.x)
                 self._act(step.ns)
                 continue
             learner.update(step.reward, step.x, step.status is Status.ARRIVED)
+            self._updates += 1
             if step.status is Status.TRAVELLING:
                 self._act(step.ns)  # first: the world is waiting for it
                 self._publish_diagnostics(step.ns)
+                every = self.settings.checkpoint_every
+                if every and self._updates % every == 0:
+                    self._save()
             else:
                 self._publish_diagnostics(step.ns)
                 self.episodes_done += 1

@@ -19,6 +19,8 @@ from swarm_nf_ros.errors import SwarmNfError
 
 __all__ = [
     "AgentArrived",
+    "AgentBack",
+    "AgentMissing",
     "EpisodeEnded",
     "EpisodeRecord",
     "EpisodeStarted",
@@ -44,6 +46,8 @@ class EventKind(StrEnum):
     END = "end"
     FINISHED = "finished"
     ABORTED = "aborted"
+    MISSING = "missing"
+    BACK = "back"
 
 
 @dataclass(frozen=True)
@@ -98,7 +102,39 @@ class RunAborted:
     episode: int
 
 
-Event = EpisodeStarted | AgentArrived | EpisodeEnded | RunFinished | RunAborted
+@dataclass(frozen=True)
+class AgentMissing:
+    """Under ``respawn``: the agent's process is gone (its action writer lost its liveliness);
+    the world holds the lockstep at ``step`` until it is back."""
+
+    kind: ClassVar[EventKind] = EventKind.MISSING
+    episode: int
+    agent: int
+    step: int
+    wait_s: float = 0.0
+    """How long the world waits for it at most (its ``start_timeout``): the world is silent
+    meanwhile, and the other nodes' ``world_timeout`` counts from the end of that wait."""
+
+
+@dataclass(frozen=True)
+class AgentBack:
+    """Under ``respawn``: a new process of the agent has joined (its ``returns``-th); the world
+    goes on from ``step``, stamped ``ns``. ``acting``: the world waits for its action on that
+    step (else its next step is the next reward it gets)."""
+
+    kind: ClassVar[EventKind] = EventKind.BACK
+    episode: int
+    agent: int
+    step: int
+    ns: int
+    returns: int
+    acting: bool
+    held_s: float
+    """Wall seconds the lockstep had stood at ``step`` when the new process joined."""
+
+
+Event = (EpisodeStarted | AgentArrived | EpisodeEnded | RunFinished | RunAborted | AgentMissing
+         | AgentBack)
 """Every event the world announces; ``RunFinished`` and ``RunAborted`` end the run."""
 
 
@@ -121,6 +157,12 @@ def encode_event(event: Event) -> tuple[EventKind, dict[str, str]]:
             values = {"episodes": episodes, "steps": steps}
         case RunAborted(error=error, episode=episode):
             values = {"error": error, "episode": episode}
+        case AgentMissing(episode=episode, agent=agent, step=step, wait_s=wait_s):
+            values = {"episode": episode, "agent": agent, "step": step, "wait_s": f"{wait_s:g}"}
+        case AgentBack():
+            values = {"episode": event.episode, "agent": event.agent, "step": event.step,
+                      "ns": event.ns, "returns": event.returns, "acting": event.acting,
+                      "held_s": f"{event.held_s:.3f}"}
     return event.kind, {k: str(v) for k, v in values.items()}
 
 
@@ -143,6 +185,13 @@ class _Values:
             return int(value)
         except ValueError:
             raise EventError(f"{self._kind} event: {key} is not an integer: {value!r}") from None
+
+    def number(self, key: str) -> float:
+        value = self.text(key)
+        try:
+            return float(value)
+        except ValueError:
+            raise EventError(f"{self._kind} event: {key} is not a number: {value!r}") from None
 
     def flag(self, key: str) -> bool:
         value = self.text(key)
@@ -176,4 +225,11 @@ def decode_event(kind: str, values: Mapping[str, str]) -> Event:
         return RunFinished(v.integer("episodes"), v.integer("steps"))
     if kind == EventKind.ABORTED:
         return RunAborted(v.text("error"), v.integer("episode"))
+    if kind == EventKind.MISSING:
+        return AgentMissing(v.integer("episode"), v.integer("agent"), v.integer("step"),
+                            v.number("wait_s"))
+    if kind == EventKind.BACK:
+        return AgentBack(v.integer("episode"), v.integer("agent"), v.integer("step"),
+                         v.integer("ns"), v.integer("returns"), v.flag("acting"),
+                         v.number("held_s"))
     raise EventError(f"not an episode event: {kind!r}")

@@ -16,7 +16,7 @@ import signal
 import subprocess
 import sys
 import time
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal
@@ -26,6 +26,7 @@ import yaml
 from swarm_nf_ros.config import ScenarioConfig
 from swarm_nf_ros.errors import SwarmNfError
 from swarm_nf_ros.ros.events import (
+    AgentBack,
     EpisodeEnded,
     EpisodeRecord,
     EpisodeStarted,
@@ -37,6 +38,7 @@ from swarm_nf_ros.ros.events import (
 from swarm_nf_ros.progress import Progress, episode_progress
 
 if TYPE_CHECKING:
+    from swarm_nf_ros.ros.respawn import Respawner
     from swarm_nf_ros.ros.system import InProcessRun
 
 __all__ = [
@@ -67,6 +69,9 @@ class LaunchOptions:
     bag_name: str = ""
     background_recorder: bool = True
     """As processes: the recorder runs in SCHED_IDLE once matched (its ``background``)."""
+    respawn: int = 0
+    """As processes: start a dead agent's process again, at most this many times per agent
+    (swarm_nf_ros.ros.respawn); the world then holds the lockstep for it (its ``respawn``)."""
 
 
 BUSY_CPU = 0.4
@@ -149,6 +154,8 @@ def _recorder_params(opts: LaunchOptions) -> dict[str, Any]:
 
 def _write_params_file(opts: LaunchOptions, path: Path) -> None:
     world = dict(opts.world_params)
+    if opts.respawn:
+        world["respawn"] = True  # hold the lockstep for a dead agent's new process
     shared = _shared_params(opts)
     doc: dict[str, Any] = {"/**": {"ros__parameters": shared}}
     if opts.bag_root is not None:
@@ -174,6 +181,8 @@ class RunLog:
         self.first_step_at: float | None = None
         self.final_at: float | None = None
         self.progress = progress
+        self.backs: list[AgentBack] = []
+        """The world's ``back`` events: new agent processes it went on with (``respawn``)."""
 
     def on_event(self, event: Event, now: float) -> None:
         if isinstance(event, EpisodeStarted):
@@ -186,6 +195,8 @@ class RunLog:
         elif isinstance(event, (RunFinished, RunAborted)):
             self.final = event
             self.final_at = now
+        elif isinstance(event, AgentBack):
+            self.backs.append(event)
 
     def steps_per_s(self) -> float | None:
         """Lockstep steps per wall second, from the first episode start to the end event."""
@@ -312,8 +323,11 @@ def _launch_processes(
                     cmd, env=env, stdout=log, stderr=subprocess.STDOUT,
                     preexec_fn=_die_with_parent,
                 )
+        respawner = _respawner(opts, commands, env, logs, t0)
         while not stop.requested and procs["world"].poll() is None:
             monitor.spin_once(0.1)
+            if respawner and monitor.log.first_step_at is not None and monitor.log.final is None:
+                respawner.check(procs, time.monotonic())
         deadline = time.monotonic() + _STOP_GRACE_S
         while (not stop.requested and any(p.poll() is None for p in procs.values())
                and time.monotonic() < deadline):
@@ -323,7 +337,32 @@ def _launch_processes(
         monitor.close(destroy=False)
     codes = {name: p.returncode for name, p in procs.items()}
     remove_stale_shm()  # what the children's hard exit left in /dev/shm
-    return _report(opts, monitor.log, codes, domain_id, t0, stop.requested)
+    restarts: tuple[dict[str, Any], ...] = ()
+    if respawner is not None:
+        respawner.on_back(monitor.log.backs)
+        restarts = tuple(r.as_json() for r in respawner.restarts)
+    return _report(opts, monitor.log, codes, domain_id, t0, stop.requested, restarts)
+
+
+def _respawner(
+    opts: LaunchOptions, commands: dict[str, list[str]], env: dict[str, str], logs: Path,
+    t0: float,
+) -> Respawner | None:
+    """With ``respawn``: what starts an agent's process again (its log goes on in the same file)."""
+    from swarm_nf_ros.ros.respawn import Respawner
+
+    def start(name: str, extra: Sequence[str]) -> subprocess.Popen[bytes]:
+        with open(logs / f"{name}.log", "ab") as log:
+            log.write(f"--- {name}: a new process ({' '.join(extra)}) ---\n".encode())
+            log.flush()
+            return subprocess.Popen(
+                [*commands[name], *extra], env=env, stdout=log, stderr=subprocess.STDOUT,
+                preexec_fn=_die_with_parent,
+            )
+
+    if not opts.respawn:
+        return None
+    return Respawner(opts.respawn, opts.out_dir / "learners", start, t0)
 
 
 def _launch_in_process(opts: LaunchOptions, domain_id: int, stop: _StopRequest) -> int:
@@ -389,6 +428,8 @@ class RunReport:
     exit: Mapping[str, int | None]
     """Each node's exit status (negative: killed by that signal; None: never ended)."""
     bag: str | None
+    restarts: tuple[Mapping[str, Any], ...] = ()
+    """With ``--respawn``: each new agent process (swarm_nf_ros.ros.respawn.Restart)."""
 
     def as_json(self) -> dict[str, Any]:
         episodes = [{"episode": r.episode, "steps": r.steps, "capped": r.capped,
@@ -409,6 +450,7 @@ def _report(
     domain_id: int,
     t0: float,
     interrupted: bool,
+    restarts: tuple[Mapping[str, Any], ...] = (),
 ) -> int:
     wall_s = round(time.monotonic() - t0, 3)
     final = log.final
@@ -424,6 +466,7 @@ def _report(
         steps_per_s=log.steps_per_s(),
         exit=dict(codes),
         bag=None if opts.bag_root is None else str(opts.bag_root / opts.bag_name),
+        restarts=restarts,
     )
     write_run_report(opts.out_dir / "run.json", report)
     failed = {n: c for n, c in codes.items() if c != 0}

@@ -19,6 +19,13 @@ reports written (:meth:`Lockstep.on_progress`): a recorder short of CPU then slo
 instead of falling further behind than the writers' history and losing messages. A recorder that
 reports nothing for ``recorder_timeout`` seconds while the world holds is no longer waited for
 (one warning).
+
+With ``respawn`` (lockstep only; ``swarm-nf run --respawn K``) an agent whose process is gone
+(:meth:`Lockstep.on_agent_lost`: its action writer lost its DDS liveliness) holds the lockstep:
+no action times out and no step is taken (announced once, ``missing``) until a new process of it
+has joined (:meth:`Lockstep.on_agent_back`, announced as ``back``: the step it goes on from and
+whether the world waits for its action there); after ``start_timeout`` missing, the run is
+aborted.
 """
 
 from __future__ import annotations
@@ -32,6 +39,8 @@ from typing import Literal, Protocol, get_args
 from swarm_nf_ros.errors import ConfigError
 from swarm_nf_ros.ros.events import (
     AgentArrived,
+    AgentBack,
+    AgentMissing,
     EpisodeEnded,
     EpisodeRecord,
     EpisodeStarted,
@@ -81,6 +90,9 @@ class LockstepConfig:
     """Steps the world may run ahead of the recorder's progress; 0 never waits for it."""
     recorder_timeout: float = 5.0
     """Wall seconds the world holds for a silent recorder before it stops waiting for it."""
+    respawn: bool = False
+    """Hold the lockstep while an agent's process is missing, until a new one is back (lockstep
+    only; ``swarm-nf run --respawn``); it may stay missing for ``start_timeout``."""
 
     def __post_init__(self) -> None:
         if self.mode not in get_args(Mode):
@@ -224,6 +236,12 @@ class Lockstep:
         """The last step the recorder reports written."""
         self._recorded_at = now
         self._held_since: float | None = None
+        self.missing: dict[int, float] = {}
+        """Under ``respawn``: the agents whose process is gone, and since when."""
+        self.returns = [0] * len(self.names)
+        """Under ``respawn``: per agent, how many new processes of it have joined the run."""
+        self._stalled = False
+        """Every action of the step is in, but an agent is missing: step once it is back."""
 
     @property
     def ns(self) -> int:
@@ -263,6 +281,13 @@ class Lockstep:
         out: list[Output] = []
         if self.phase is not Phase.RUNNING or self._realtime:
             return out
+        if self.missing:
+            since = min(self.missing.values())
+            if now - since > self.config.start_timeout:
+                gone = ", ".join(self.names[i] for i in sorted(self.missing))
+                self._abort(f"{gone} lost: missing for {now - since:.1f} s, no new process "
+                            f"joined (episode {self.episode}, step {self.world.step_count})", out)
+            return out  # no action times out while its process may be coming back
         if self._waiting and now - self._sent_at > self.config.action_timeout:
             self._time_out(now, out)
         elif self._held_since is not None:
@@ -302,6 +327,61 @@ class Lockstep:
         ):
             self._release(now, out)
         return out
+
+    # --- respawn: agents whose process died and comes back ------------------------------------
+
+    def _respawning(self) -> bool:
+        return self.config.respawn and not self._realtime and self.phase is Phase.RUNNING
+
+    def on_agent_lost(self, now: float, index: int) -> list[Output]:
+        """Agent ``index``'s process is gone (its action writer is no longer alive)."""
+        out: list[Output] = []
+        if not self._respawning() or index in self.missing:
+            return out
+        self.missing[index] = now
+        out.append(Log("warning", f"{self.names[index]} missing: holding the lockstep at "
+                       f"episode {self.episode}, step {self.world.step_count} until it is back"))
+        out.append(SendEvent(self.ns, AgentMissing(
+            self.episode, index, self.world.step_count, self.config.start_timeout)))
+        return out
+
+    def on_agent_alive(self, now: float, index: int) -> list[Output]:
+        """Agent ``index``'s process, thought gone, is alive after all (it was only stalled)."""
+        out: list[Output] = []
+        if index in self.missing:
+            del self.missing[index]
+            out.append(Log("info", f"{self.names[index]} alive again"))
+            self._go_on(now, out)
+        return out
+
+    def on_agent_back(self, now: float, index: int) -> list[Output]:
+        """A new process of agent ``index`` has joined: it goes on from the current step."""
+        out: list[Output] = []
+        if not self._respawning():
+            return out
+        self.missing.pop(index, None)
+        self.returns[index] += 1
+        name = self.names[index]
+        back = AgentBack(
+            self.episode, index, self.world.step_count, self.ns, self.returns[index],
+            acting=name in self._waiting, held_s=now - self._sent_at,
+        )
+        out.append(Log("info", f"{name} back (new process {back.returns}) after "
+                       f"{back.held_s:.1f} s held, at episode {self.episode}, step {back.step}"))
+        out.append(SendEvent(self.ns, back))
+        self._missed[index] = 0
+        self._go_on(now, out)
+        return out
+
+    def _go_on(self, now: float, out: list[Output]) -> None:
+        """Nobody missing any more: the actions awaited get a fresh ``action_timeout``, and a
+        step whose actions were all in is taken."""
+        if self.missing:
+            return
+        self._sent_at = now
+        if self._stalled and not self._waiting:
+            self._stalled = False
+            self._advance(now, out)
 
     def realtime_step(self, now: float) -> list[Output]:
         """Realtime mode: one step with each travelling agent's latest action."""
@@ -358,7 +438,11 @@ class Lockstep:
 
     def _advance(self, now: float, out: list[Output]) -> None:
         """Step, unless that would run too far ahead of the recorder: then hold until it
-        reports progress (:meth:`on_progress`) or times out (:meth:`tick`)."""
+        reports progress (:meth:`on_progress`) or times out (:meth:`tick`); hold while an
+        agent is missing (:meth:`on_agent_back`)."""
+        if self.missing:
+            self._stalled = True
+            return
         if self._ahead_of_recorder():
             self._held_since = now
             self.holds += 1
@@ -366,8 +450,11 @@ class Lockstep:
         self._step(now, out)
 
     def _release(self, now: float, out: list[Output]) -> None:
-        """Take the step that was held for the recorder."""
+        """Take the step that was held for the recorder (unless an agent is missing)."""
         self._held_since = None
+        if self.missing:
+            self._stalled = True
+            return
         self._step(now, out)
 
     def _step(self, now: float, out: list[Output]) -> None:

@@ -48,6 +48,8 @@ _WORLD_PARAMS: dict[str, tuple[Any, str]] = {
                         "(below the writers' 100-step history); 0: never wait for it"),
     "recorder_timeout": (5.0, "wall seconds the world waits on a recorder that writes nothing "
                          "before it steps on without waiting for it again"),
+    "respawn": (False, "hold the lockstep while an agent's process is gone, until a new one "
+                "joins (swarm-nf run --respawn sets it)"),
 }
 _WORLD_TIMEOUT = ("seconds without a message from the world after which this node ends by "
                   "itself (an agent saves its learner first); 0: wait for ever")
@@ -61,6 +63,11 @@ _AGENT_PARAMS: dict[str, tuple[Any, str]] = {
     "recorder": (False, "a recorder records the run: subscribe to the poses (which the world "
                  "waits on) only once the recorder is matched on this agent's topics"),
     "world_timeout": (10.0, _WORLD_TIMEOUT),
+    "checkpoint_every": (0, "also save the learner to checkpoint every this many updates; "
+                         "0: only after each episode and on shutdown"),
+    "rejoin": (0, "n > 0: this is the n-th new process of an agent whose process died in a run "
+               "in progress (swarm-nf run --respawn sets it): resume from resume_from with its "
+               "saved random stream, and act from the step the world announces"),
 }
 _RECORDER_PARAMS: dict[str, tuple[Any, str]] = {
     "bag_root": ("msg_bags", "folder of the bags"),
@@ -105,6 +112,10 @@ class AgentSettings:
     recorder: bool
     world_timeout: float = 10.0
     """Seconds without a message from the world before the agent saves and ends."""
+    checkpoint_every: int = 0
+    """Also save every this many updates (0: at episode ends and on shutdown only)."""
+    rejoin: int = 0
+    """n > 0: the n-th new process of this agent, joining a run in progress."""
 
 
 def _declare(node: Node, params: dict[str, tuple[Any, str]]) -> dict[str, Any]:
@@ -160,6 +171,7 @@ def read_world_settings(node: Node) -> WorldSettings:
             recorder=values["recorder"],
             recorder_window=values["recorder_window"],
             recorder_timeout=values["recorder_timeout"],
+            respawn=values["respawn"],
         )
     except ConfigError as exc:  # its fields are named as the parameters are
         raise ConfigError(f"parameter {exc}") from None
@@ -176,6 +188,12 @@ def read_recorder_settings(node: Node) -> RecorderSettings:
         writer_process=values["writer_process"],
         world_timeout=check_world_timeout(values["world_timeout"]),
     )
+
+
+def _non_negative(name: str, value: int) -> int:
+    if value < 0:
+        raise ConfigError(f"parameter {name}: must be >= 0, got {value}")
+    return value
 
 
 def read_agent_settings(node: Node, index: int) -> AgentSettings:
@@ -199,4 +217,6 @@ def read_agent_settings(node: Node, index: int) -> AgentSettings:
         diagnostics=values["diagnostics"],
         recorder=values["recorder"],
         world_timeout=check_world_timeout(values["world_timeout"]),
+        checkpoint_every=_non_negative("checkpoint_every", values["checkpoint_every"]),
+        rejoin=_non_negative("rejoin", values["rejoin"]),
     )

@@ -55,7 +55,7 @@ from swarm_nf_ros.bag.description import LOST_MESSAGES, RunDescription
 from swarm_nf_ros.bag.writer import BagSink, BagWriter, QosSpec
 from swarm_nf_ros.bag.writer_process import BagWriterProcess
 from swarm_nf_ros.ros import convert
-from swarm_nf_ros.ros.events import EventError, RunAborted, RunFinished
+from swarm_nf_ros.ros.events import AgentMissing, EventError, RunAborted, RunFinished
 from swarm_nf_ros.ros.params import RecorderSettings, read_recorder_settings
 from swarm_nf_ros.ros.runtime import node_main
 from swarm_nf_ros.ros.topics import (
@@ -264,6 +264,8 @@ class RecorderNode(Node):
         except EventError as exc:
             self.get_logger().warning(f"ignored episode event: {exc}", throttle_duration_sec=5.0)
             return
+        if isinstance(event, AgentMissing):
+            self._watchdog.quiet_for(time.monotonic(), event.wait_s)
         if isinstance(event, (RunFinished, RunAborted)) and self._ended_at is None:
             self._ended_at = time.monotonic()
 

@@ -7,9 +7,11 @@ the bag tools share them); this module adds the QoS profiles.
 
 from __future__ import annotations
 
+from rclpy.duration import Duration
 from rclpy.qos import (
     DurabilityPolicy,
     HistoryPolicy,
+    LivelinessPolicy,
     QoSProfile,
     ReliabilityPolicy,
 )
@@ -29,9 +31,11 @@ from swarm_nf_ros.ros.names import (
 )
 
 __all__ = [
+    "ACTION_QOS",
     "CLOCK",
     "EPISODE",
     "EVENT_QOS",
+    "LIVELINESS_LEASE_S",
     "POSES",
     "PROGRESS_QOS",
     "RECORDER_PROGRESS",
@@ -52,6 +56,22 @@ STEP_QOS = QoSProfile(
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )
 """Per-step traffic: poses, rewards, actions, diagnostics, /clock."""
+
+LIVELINESS_LEASE_S = 2
+"""An agent's action writer is alive while its process is: DDS asserts it at least this often."""
+
+ACTION_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=STEP_HISTORY,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+    liveliness=LivelinessPolicy.AUTOMATIC,
+    liveliness_lease_duration=Duration(seconds=LIVELINESS_LEASE_S),
+)
+"""The agents' actions: the step profile with a liveliness lease, so that a world that respawns
+agents (``respawn``) learns within the lease that an agent's process is gone. Writers offer it
+always; a reader asking for no lease (the recorder, a world without ``respawn``) is
+compatible with it."""
 
 EVENT_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,

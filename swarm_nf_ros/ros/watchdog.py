@@ -8,7 +8,8 @@ until its participant's lease runs out). So an agent or a recorder that has hear
 the world for ``world_timeout`` seconds ends by itself. Before the world's first message, a
 world that is only visible in the ROS graph counts as heard: a world still waiting for every
 agent to be matched (its ``start_timeout``) sends nothing, and no node should give up on it
-while it is there.
+while it is there. A world that holds the lockstep for a missing agent says so (its
+``missing`` event, with how long it waits at most), and the silence counts from the end of that.
 """
 
 from __future__ import annotations
@@ -42,6 +43,11 @@ class WorldWatchdog:
         """A message from the world came at ``now``."""
         self._last = now
         self.contact = True
+
+    def quiet_for(self, now: float, seconds: float) -> None:
+        """The world said it will be silent for up to ``seconds`` (it holds the lockstep for a
+        missing agent): the silence counts from then on."""
+        self.heard(now + seconds)
 
     def expired(self, now: float, world_seen: bool = False) -> float | None:
         """The seconds of silence if they exceed the timeout, else None. ``world_seen``: the

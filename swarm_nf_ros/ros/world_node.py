@@ -9,6 +9,7 @@ publishers, subscriptions and timers, asks the ROS graph who is matched, convert
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import time
 from collections.abc import Sequence
@@ -19,6 +20,7 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseArray, TwistStamped, Vector3Stamped
 from rclpy.duration import Duration
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.task import Future
@@ -39,9 +41,11 @@ from swarm_nf_ros.ros.lockstep import (
 from swarm_nf_ros.ros.params import WorldSettings, read_world_settings
 from swarm_nf_ros.ros.runtime import node_main
 from swarm_nf_ros.ros.topics import (
+    ACTION_QOS,
     CLOCK,
     EPISODE,
     EVENT_QOS,
+    LIVELINESS_LEASE_S,
     POSES,
     PROGRESS_QOS,
     RECORDER_PROGRESS,
@@ -57,6 +61,8 @@ __all__ = ["WorldNode", "main"]
 
 _TICK_S = 0.01
 """How often the timeouts are checked (and, before the start, the ROS graph)."""
+_WRITERS_S = 0.1
+"""Under respawn: how often the graph is asked for new agent processes."""
 
 
 class WorldNode(Node):
@@ -94,10 +100,25 @@ class WorldNode(Node):
             self.create_publisher(Vector3Stamped, reward_topic(i), STEP_QOS)
             for i in range(self.n_agents)
         ]
+        respawn = cfg.respawn and cfg.mode == "lockstep"
         for i in range(self.n_agents):
-            self.create_subscription(
-                TwistStamped, action_topic(i), partial(self._on_action, i), STEP_QOS
-            )
+            if respawn:  # the liveliness of each agent's action writer tells a dead process
+                self.create_subscription(
+                    TwistStamped, action_topic(i), partial(self._on_action, i), ACTION_QOS,
+                    event_callbacks=SubscriptionEventCallbacks(
+                        liveliness=partial(self._on_liveliness, i)),
+                )
+            else:
+                self.create_subscription(
+                    TwistStamped, action_topic(i), partial(self._on_action, i), STEP_QOS
+                )
+        self._writers: list[set[bytes]] | None = None
+        """Under respawn: the action writers of each agent seen so far (new one: a new process)."""
+        self._alive = [1] * self.n_agents
+        """Under respawn: each agent's action writers that DDS reports alive."""
+        self._back_at = [-math.inf] * self.n_agents
+        if respawn:
+            self.create_timer(_WRITERS_S, self._check_writers)
         if self.lockstep.gated:
             self.create_subscription(Clock, RECORDER_PROGRESS, self._on_progress, PROGRESS_QOS)
         self.create_timer(_TICK_S, self._tick)
@@ -180,6 +201,38 @@ class WorldNode(Node):
 
     def _on_progress(self, msg: Clock) -> None:
         self._apply(self.lockstep.on_progress(time.monotonic(), convert.clock_from_msg(msg)))
+
+    def _action_writers(self, index: int) -> set[bytes]:
+        return {bytes(info.endpoint_gid)
+                for info in self.get_publishers_info_by_topic(action_topic(index))}
+
+    def _check_writers(self) -> None:
+        """Under respawn: an action writer not seen before is a new process of that agent.
+        Those of the start are taken as they stand once the run is going."""
+        if self.lockstep.phase is Phase.WAITING:
+            return
+        writers = [self._action_writers(i) for i in range(self.n_agents)]
+        if self._writers is None:
+            self._writers = writers
+            return
+        now = time.monotonic()
+        for i, (known, seen) in enumerate(zip(self._writers, writers)):
+            if seen - known:
+                known |= seen
+                self._back_at[i] = now
+                self._apply(self.lockstep.on_agent_back(now, i))
+            # No writer alive, and not the lease of a process just replaced running out.
+            if self._alive[i] == 0 and now - self._back_at[i] > LIVELINESS_LEASE_S:
+                self._apply(self.lockstep.on_agent_lost(now, i))
+
+    def _on_liveliness(self, index: int, info: Any) -> None:
+        """The agent's action writers alive: none means its process is gone."""
+        self._alive[index] = info.alive_count
+        if info.alive_count == 0:
+            self._check_writers()
+        elif info.alive_count_change > 0:
+            self._check_writers()  # a new process (its writer is in the graph once matched)
+            self._apply(self.lockstep.on_agent_alive(time.monotonic(), index))
 
     def _realtime_step(self) -> None:
         self._apply(self.lockstep.realtime_step(time.monotonic()))

@@ -61,7 +61,7 @@ def test_the_run_log_follows_the_episode_events_into_run_json(tmp_path):
     launch_module.write_run_report(tmp_path / "run.json", report)
     record = json.loads((tmp_path / "run.json").read_text())
     assert list(record) == ["scenario", "mode", "domain_id", "episodes", "end", "error",
-                            "startup_s", "wall_s", "steps_per_s", "exit", "bag"]
+                            "startup_s", "wall_s", "steps_per_s", "exit", "bag", "restarts"]
     assert record["episodes"] == [
         {"episode": 1, "steps": 400, "capped": True, "timeouts": 2},
         {"episode": 2, "steps": 90, "capped": False, "timeouts": 0},

@@ -35,6 +35,14 @@ def test_a_world_seen_in_the_graph_counts_as_heard_only_before_its_first_message
     assert dog.expired(10.5, world_seen=True) == pytest.approx(2.5)  # killed, still in the graph
 
 
+def test_a_world_that_holds_for_a_missing_agent_is_given_its_wait():
+    dog = WorldWatchdog(2.0, now=0.0)
+    dog.heard(1.0)
+    dog.quiet_for(1.5, 30.0)  # its `missing` event: it waits up to 30 s for the agent
+    assert dog.expired(33.0) is None
+    assert dog.expired(33.6) == pytest.approx(2.1)
+
+
 def test_world_timeout_zero_waits_for_ever_and_negative_is_refused():
     assert WorldWatchdog(check_world_timeout(0.0), now=0.0).expired(1e9) is None
     with pytest.raises(ConfigError, match="parameter world_timeout: must be a number"):
