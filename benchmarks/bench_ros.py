@@ -1,7 +1,7 @@
 """Lockstep rate of the ROS 2 system against bare rclpy with the same message pattern.
 
-For N = 1, 2, 4, 8 agents, in one process and as separate processes, it measures world steps per
-second of
+For N = 1, 2, 4, 8, 16, 32 agents, in one process and as separate processes, it measures world
+steps per second of
 
 * **system**: ``swarm-nf run`` (world node + N learning agent nodes), and
 * **bare**: the same topics, types, QoS and lockstep (the world publishes N rewards, the poses
@@ -18,7 +18,11 @@ prints the start-up time to the first step of ``swarm-nf run``, and per row the 
 machine's CPU time its hypervisor took meanwhile ("steal", from /proc/stat): on this virtual
 machine it ranged from a few per cent to half, and every rate falls with it.
 
-    python benchmarks/bench_ros.py [--steps 3000] [--agents 1,2,4,8] [--repeat 3]
+With ``--system-only`` it measures only the system: steps/s, the start-up time to the first
+step and each process's peak memory (VmHWM, polled from /proc while the run lasts).
+
+    python benchmarks/bench_ros.py [--steps 3000] [--agents 1,2,4,8,16,32] [--repeat 3]
+    python benchmarks/bench_ros.py --system-only --steps 1000 --repeat 1
 """
 
 from __future__ import annotations
@@ -204,7 +208,7 @@ def _reader_main(config: str, bag_root: str) -> None:
 
 
 def _scenario_file(n: int, steps_per_episode: int, tmp: Path) -> Path:
-    starts = [[1 + 2 * i, 1] for i in range(n)]
+    starts = [[1 + 2 * (i % 16), 1 + 2 * (i // 16)] for i in range(n)]  # rows of 16
     path = tmp / f"bench_{n}.yaml"
     path.write_text(json.dumps({
         "name": f"bench-{n}-agents",
@@ -240,7 +244,9 @@ def _run_system(
         if proc.stdout.readline().strip() != b"ready":
             raise RuntimeError("the reader did not start")
     try:
-        code = subprocess.run(cmd, env=env, stdout=subprocess.DEVNULL).returncode
+        launcher = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL)
+        memory = _peak_memory(launcher)
+        code = launcher.returncode
     finally:
         if proc is not None:
             try:
@@ -254,7 +260,44 @@ def _run_system(
         raise RuntimeError(f"run failed (N = {n}, domain {domain_id}); its logs: {kept}")
     result = json.loads((out / "run.json").read_text())
     # From the first episode's start event to the finished event, as the launcher saw them.
-    return {"rate": result["steps_per_s"], "startup": result["startup_s"]}
+    return {"rate": result["steps_per_s"], "startup": result["startup_s"], **memory}
+
+
+def _vm_hwm_mib(pid: int) -> float | None:
+    """A process's peak resident memory so far (VmHWM), MiB; None once it is gone."""
+    try:
+        for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1]) / 1024
+    except OSError:
+        return None
+    return None
+
+
+def _peak_memory(launcher: subprocess.Popen[bytes]) -> dict[str, float]:
+    """Until ``launcher`` exits: the peak resident memory of it and of each of its children, MiB
+    (``launcher``, ``world``, ``agent`` (the largest agent process), ``recorder``)."""
+    peaks: dict[str, float] = {}
+    while launcher.poll() is None:
+        pids = [launcher.pid]
+        try:
+            for task in Path(f"/proc/{launcher.pid}/task").iterdir():
+                pids += [int(c) for c in (task / "children").read_text().split()]
+        except OSError:
+            pass
+        for pid in pids:
+            try:
+                cmdline = Path(f"/proc/{pid}/cmdline").read_bytes()
+            except OSError:
+                continue
+            name = ("launcher" if pid == launcher.pid else "agent" if b"agent_node" in cmdline
+                    else "world" if b"world_node" in cmdline
+                    else "recorder" if b"recorder" in cmdline else "other")
+            hwm = _vm_hwm_mib(pid)
+            if hwm is not None:
+                peaks[name] = max(peaks.get(name, 0.0), hwm)
+        time.sleep(0.25)
+    return peaks
 
 
 def _cpu_times() -> tuple[int, int] | None:
@@ -271,10 +314,53 @@ def _steal(before: tuple[int, int] | None) -> str:
     return f"{(after[0] - before[0]) / (after[1] - before[1]):.0%}"
 
 
+def _system_only(args: argparse.Namespace, base_domain: int) -> int:
+    """``--system-only``: per N and mode, the system's steps/s, start-up to the first step and
+    each process's peak memory, as ratios to N = 1 of the same mode."""
+    print(f"{'N':>3} {'mode':>11} {'steps/s':>8} {'vs N=1':>7} {'start-up s':>11} "
+          f"{'launcher MiB':>13} {'world MiB':>10} {'agent MiB':>10} {'total MiB':>10} "
+          f"{'steal':>6}")
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp_name:
+        tmp = Path(tmp_name)
+        k = 0
+        first: dict[bool, float] = {}
+        for n in (int(x) for x in args.agents.split(",")):
+            for in_process in (True, False):
+                runs = []
+                times = _cpu_times()
+                for _ in range(args.repeat):
+                    k += 1
+                    runs.append(_run_system(n, args.steps, base_domain + k % 100, in_process,
+                                            tmp, False))
+                rate = statistics.median(r["rate"] for r in runs)
+                first.setdefault(in_process, rate)
+                mem = {key: max(r.get(key, 0.0) for r in runs)
+                       for key in ("launcher", "world", "agent")}
+                total = mem["launcher"] + (0 if in_process else mem["world"] + n * mem["agent"])
+                mode = "one process" if in_process else "processes"
+                row = (f"{n:>3} {mode:>11} {rate:>8.0f} {rate / first[in_process]:>7.2f} "
+                       f"{statistics.median(r['startup'] for r in runs):>11.2f} "
+                       f"{mem['launcher']:>13.0f} "
+                       + (f"{'-':>10} {'-':>10}" if in_process
+                          else f"{mem['world']:>10.0f} {mem['agent']:>10.0f}")
+                       + f" {total:>10.0f} {_steal(times):>6}")
+                rows.append(row)
+                print(row, flush=True)
+    print("steps/s: median of the runs; memory: peak resident (VmHWM) of each process, the "
+          "largest over the runs (agent: the largest agent process); total: launcher + world + "
+          "N x agent (in one process: the launcher holds every node)")
+    remove_stale_shm()
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=3000, help="lockstep steps per measurement")
-    parser.add_argument("--agents", default="1,2,4,8", help="agent counts")
+    parser.add_argument("--agents", default="1,2,4,8,16,32", help="agent counts")
+    parser.add_argument("--system-only", action="store_true",
+                        help="only the system's rate, start-up and memory (no bare, reader or "
+                        "bag runs)")
     parser.add_argument("--repeat", type=int, default=3,
                         help="measurements of each kind, interleaved; the medians are printed")
     parser.add_argument("--bare-agent", type=int, help=argparse.SUPPRESS)
@@ -293,6 +379,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{'N':>3} {'mode':>11} {'bare':>7} {'system':>7} {'sys/bare':>9} {'+reader':>8} "
           f"{'cost':>5} {'+bag':>7} {'bag cost':>9} {'cost range':>11} {'+bag fg':>7} {'cost':>5} "
           f"{'start-up s':>11} {'steal':>6}")
+    if args.system_only:
+        return _system_only(args, base_domain)
     with tempfile.TemporaryDirectory() as tmp_name:
         tmp = Path(tmp_name)
         k = 0
