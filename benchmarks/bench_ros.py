@@ -36,6 +36,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Sequence
 from pathlib import Path
 
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
@@ -221,20 +222,21 @@ def _scenario_file(n: int, steps_per_episode: int, tmp: Path) -> Path:
 
 def _run_system(
     n: int, steps: int, domain_id: int, in_process: bool, tmp: Path, record: bool,
-    reader: bool = False, foreground: bool = False,
+    reader: bool = False, foreground: bool = False, extra: Sequence[str] = (),
+    extra_env: dict[str, str] | None = None,
 ) -> dict[str, float]:
     per_episode = 500
     episodes = max(1, steps // per_episode)
     kind = ("bag_fg" if foreground else "bag") if record else "reader" if reader else "nobag"
-    out = tmp / f"run_{n}_{'inproc' if in_process else 'procs'}_{kind}"
+    out = tmp / f"run_{n}_{'inproc' if in_process else 'procs'}_{kind}{len(extra)}{extra_env}"
     shutil.rmtree(out, ignore_errors=True)
     bag = ["--bag-root", str(tmp / "bags")] if record else ["--no-record"]
     scenario = str(_scenario_file(n, per_episode, tmp))
     cmd = [sys.executable, "-m", "swarm_nf_ros.cli", "run", "--config", scenario,
            "--episodes", str(episodes),
            "--out", str(out), "--quiet", *bag, *(["--in-process"] if in_process else []),
-           *(["--foreground-recorder"] if foreground else [])]
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id))
+           *(["--foreground-recorder"] if foreground else []), *extra]
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), **(extra_env or {}))
     proc = None
     if reader:
         proc = subprocess.Popen(
@@ -317,9 +319,11 @@ def _steal(before: tuple[int, int] | None) -> str:
 def _system_only(args: argparse.Namespace, base_domain: int) -> int:
     """``--system-only``: per N and mode, the system's steps/s, start-up to the first step and
     each process's peak memory, as ratios to N = 1 of the same mode."""
+    k_diag = args.diagnostics_every
     print(f"{'N':>3} {'mode':>11} {'steps/s':>8} {'vs N=1':>7} {'start-up s':>11} "
           f"{'launcher MiB':>13} {'world MiB':>10} {'agent MiB':>10} {'total MiB':>10} "
-          f"{'steal':>6}")
+          f"{'steal':>6}" + (f" {f'diag/{k_diag}':>8} {'ratio':>6}" if k_diag else "")
+          + (f" {'obj poses':>9} {'x':>5}" if args.pose_baseline else ""))
     rows = []
     with tempfile.TemporaryDirectory() as tmp_name:
         tmp = Path(tmp_name)
@@ -327,12 +331,22 @@ def _system_only(args: argparse.Namespace, base_domain: int) -> int:
         first: dict[bool, float] = {}
         for n in (int(x) for x in args.agents.split(",")):
             for in_process in (True, False):
-                runs = []
+                runs, fewer, objects = [], [], []
                 times = _cpu_times()
                 for _ in range(args.repeat):
                     k += 1
                     runs.append(_run_system(n, args.steps, base_domain + k % 100, in_process,
                                             tmp, False))
+                    if k_diag:  # the same run, diagnostics after every k_diag-th update only
+                        k += 1
+                        fewer.append(_run_system(
+                            n, args.steps, base_domain + k % 100, in_process, tmp, False,
+                            extra=["--diagnostics-every", str(k_diag)])["rate"])
+                    if args.pose_baseline:  # the same run, poses deserialized by rclpy
+                        k += 1
+                        objects.append(_run_system(
+                            n, args.steps, base_domain + k % 100, in_process, tmp, False,
+                            extra_env={"SWARM_NF_POSES": "messages"})["rate"])
                 rate = statistics.median(r["rate"] for r in runs)
                 first.setdefault(in_process, rate)
                 mem = {key: max(r.get(key, 0.0) for r in runs)
@@ -344,9 +358,17 @@ def _system_only(args: argparse.Namespace, base_domain: int) -> int:
                        f"{mem['launcher']:>13.0f} "
                        + (f"{'-':>10} {'-':>10}" if in_process
                           else f"{mem['world']:>10.0f} {mem['agent']:>10.0f}")
-                       + f" {total:>10.0f} {_steal(times):>6}")
+                       + f" {total:>10.0f} {_steal(times):>6}"
+                       + (f" {statistics.median(fewer):>8.0f} "
+                          f"{statistics.median(fewer) / rate:>6.2f}" if fewer else "")
+                       + (f" {statistics.median(objects):>9.0f} "
+                          f"{rate / statistics.median(objects):>5.2f}" if objects else ""))
                 rows.append(row)
                 print(row, flush=True)
+    print("obj poses: the same runs with the agents' poses deserialized into rclpy messages "
+          "(SWARM_NF_POSES=messages), the way before the agents read them from the bytes; "
+          "x: steps/s / obj poses")
+    print("diag/K: the same runs with --diagnostics-every K (ratio: its rate / steps/s)")
     print("steps/s: median of the runs; memory: peak resident (VmHWM) of each process, the "
           "largest over the runs (agent: the largest agent process); total: launcher + world + "
           "N x agent (in one process: the launcher holds every node)")
@@ -363,6 +385,12 @@ def main(argv: list[str] | None = None) -> int:
                         "bag runs)")
     parser.add_argument("--repeat", type=int, default=3,
                         help="measurements of each kind, interleaved; the medians are printed")
+    parser.add_argument("--diagnostics-every", type=int, metavar="K",
+                        help="with --system-only: also each run with --diagnostics-every K, "
+                        "and its rate against the run with diagnostics after every update")
+    parser.add_argument("--pose-baseline", action="store_true",
+                        help="with --system-only: also each run with the poses deserialized by "
+                        "rclpy (SWARM_NF_POSES=messages), and the rate against it")
     parser.add_argument("--bare-agent", type=int, help=argparse.SUPPRESS)
     parser.add_argument("--reader", nargs=2, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
@@ -374,13 +402,13 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     use_fast_discovery()
     base_domain = 110 + os.getpid() % 20
+    if args.system_only:
+        return _system_only(args, base_domain)
     print(f"lockstep world steps/s, {args.steps} steps each, median of {args.repeat} interleaved "
           f"runs, {os.cpu_count()} cores, executor {os.environ.get('SWARM_NF_EXECUTOR', 'events')}")
     print(f"{'N':>3} {'mode':>11} {'bare':>7} {'system':>7} {'sys/bare':>9} {'+reader':>8} "
           f"{'cost':>5} {'+bag':>7} {'bag cost':>9} {'cost range':>11} {'+bag fg':>7} {'cost':>5} "
           f"{'start-up s':>11} {'steal':>6}")
-    if args.system_only:
-        return _system_only(args, base_domain)
     with tempfile.TemporaryDirectory() as tmp_name:
         tmp = Path(tmp_name)
         k = 0

@@ -127,11 +127,21 @@ def cmd_run(args: argparse.Namespace) -> int:
         bag_name=args.bag_name or "",
         background_recorder=not args.foreground_recorder,
         respawn=_respawn_limit(args),
+        agent_params=_agent_params(args),
     )
     code = launch(opts)
     if code == 0 and not args.no_eval:
         _evaluate_run(scenario, out)
     return code
+
+
+def _agent_params(args: argparse.Namespace) -> dict[str, Any]:
+    """``--diagnostics-every K``: K >= 1 (1, every update, is the agents' default)."""
+    if args.diagnostics_every is None:
+        return {}
+    if args.diagnostics_every < 1:
+        raise SwarmNfError(f"--diagnostics-every: must be >= 1, got {args.diagnostics_every}")
+    return {"diagnostics_every": args.diagnostics_every}
 
 
 def _respawn_limit(args: argparse.Namespace) -> int:
@@ -330,6 +340,9 @@ def build_parser() -> argparse.ArgumentParser:
                    "runs in SCHED_IDLE once it has matched every topic, and the world waits "
                    "for it when it falls behind)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--diagnostics-every", type=int, metavar="K",
+                   help="each agent publishes its diagnostics after every K updates of an "
+                   "episode and after its last (default 1: every update)")
     p.add_argument("--respawn", type=int, default=0, metavar="K",
                    help="start a dead agent's process again from its latest checkpoint, at "
                    "most K times per agent; the world holds the lockstep meanwhile")

@@ -10,6 +10,7 @@ never subscribes to another agent's topics.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from collections.abc import Sequence
@@ -94,6 +95,9 @@ class AgentNode(Node):
         self._rejoining = s.rejoin > 0
         """The next step is where this new process comes in (see swarm_nf_ros.ros.rejoin)."""
         self._updates = 0
+        self._episode_updates = 0
+        """Updates in this episode: diagnostics go out after every ``diagnostics_every``-th and
+        after the episode's last."""
         self._done_at: float | None = None
         self._watchdog = WorldWatchdog(s.world_timeout, time.monotonic())
         if s.world_timeout:
@@ -133,14 +137,28 @@ class AgentNode(Node):
                 return
             self._join_timer.cancel()
             self._join_timer = None
-        self.create_subscription(PoseArray, POSES, self._on_poses, STEP_QOS)
+        # raw: an agent reads the poses out of the bytes (convert.poses_from_cdr), which costs
+        # a fraction of rclpy's deserializing of every agent's pose into objects.
+        raw = os.environ.get("SWARM_NF_POSES", "cdr") == "cdr"
+        self.create_subscription(
+            PoseArray, POSES, self._on_poses_cdr if raw else self._on_poses, STEP_QOS, raw=raw)
 
     # --- messages in ------------------------------------------------------------------------
 
+    def _on_poses_cdr(self, cdr: bytes) -> None:
+        try:
+            ns, poses = convert.poses_from_cdr(cdr)
+        except ValueError as exc:
+            self.get_logger().warning(f"ignored poses: {exc}", throttle_duration_sec=5.0)
+            return
+        self._on_pose_list(ns, poses)
+
     def _on_poses(self, msg: PoseArray) -> None:
+        """Deserialized poses (SWARM_NF_POSES=messages: the benchmarks' baseline)."""
+        self._on_pose_list(convert.stamp_ns(msg.header.stamp), convert.poses_from_msg(msg))
+
+    def _on_pose_list(self, ns: int, poses: list[tuple[float, float]]) -> None:
         self._watchdog.heard(time.monotonic())
-        ns = convert.stamp_ns(msg.header.stamp)
-        poses = convert.poses_from_msg(msg)
         if self.index >= len(poses):
             self.get_logger().error(f"poses at {ns} ns hold {len(poses)} agents, I am {self.index}")
             return
@@ -201,14 +219,17 @@ class AgentNode(Node):
                     continue
             if step.status is Status.START:
                 self._episode = step.episode
+                self._episode_updates = 0
                 learner.reset(step.x)
                 self._act(step.ns)
                 continue
             learner.update(step.reward, step.x, step.status is Status.ARRIVED)
             self._updates += 1
+            self._episode_updates += 1
             if step.status is Status.TRAVELLING:
                 self._act(step.ns)  # first: the world is waiting for it
-                self._publish_diagnostics(step.ns)
+                if self._episode_updates % self.settings.diagnostics_every == 0:
+                    self._publish_diagnostics(step.ns)
                 every = self.settings.checkpoint_every
                 if every and self._updates % every == 0:
                     self._save()

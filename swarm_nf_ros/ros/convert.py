@@ -84,6 +84,36 @@ def poses_from_msg(msg: PoseArray) -> list[tuple[float, float]]:
     return [(p.position.x, p.position.y) for p in msg.poses]
 
 
+def _aligned(offset: int, size: int) -> int:
+    """``offset`` into a CDR buffer moved up to the next multiple of ``size``, counted from the
+    end of the 4-byte encapsulation header (XCDR1: primitives align to their own size)."""
+    return 4 + -(-(offset - 4) // size) * size
+
+
+def poses_from_cdr(cdr: bytes) -> tuple[int, list[tuple[float, float]]]:
+    """The stamp (ns) and every agent's (x, y) of a serialized geometry_msgs/PoseArray, read
+    without deserializing the message.
+
+    rclpy would build a Pose, a Point and a Quaternion object per agent for every agent that
+    hears the poses, so N agents cost N x N objects per step; this reads the 2 doubles each
+    agent needs out of the bytes: header (int32 sec, uint32 nanosec, string frame_id), then a
+    uint32 count and 7 doubles per pose (position x, y, z, orientation x, y, z, w).
+    """
+    e = "<" if cdr[1] == 1 else ">"
+    try:
+        sec, nanosec, frame_len = struct.unpack_from(e + "iII", cdr, 4)
+        offset = _aligned(16 + frame_len, 4)
+        (count,) = struct.unpack_from(e + "I", cdr, offset)
+        offset = _aligned(offset + 4, 8)
+        if offset + 56 * count > len(cdr):
+            raise struct.error(f"{count} poses need {offset + 56 * count} bytes")
+        values = struct.unpack_from(f"{e}{7 * count}d", cdr, offset)
+    except struct.error as exc:
+        raise ValueError(f"not a serialized PoseArray ({len(cdr)} bytes: {exc})") from None
+    poses = list(zip(values[0::7], values[1::7]))
+    return int(sec) * _NS + int(nanosec), poses
+
+
 def reward_msg(ns: int, reward: float, status: Status, episode: int) -> Vector3Stamped:
     """x: the reward r_t, y: the :class:`Status`, z: the episode number."""
     msg = Vector3Stamped()

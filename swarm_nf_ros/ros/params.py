@@ -63,6 +63,8 @@ _AGENT_PARAMS: dict[str, tuple[Any, str]] = {
     "recorder": (False, "a recorder records the run: subscribe to the poses (which the world "
                  "waits on) only once the recorder is matched on this agent's topics"),
     "world_timeout": (10.0, _WORLD_TIMEOUT),
+    "diagnostics_every": (1, "publish the diagnostics after every this many updates of an "
+                          "episode (and after its last); 1: after every update"),
     "checkpoint_every": (0, "also save the learner to checkpoint every this many updates; "
                          "0: only after each episode and on shutdown"),
     "rejoin": (0, "n > 0: this is the n-th new process of an agent whose process died in a run "
@@ -112,6 +114,8 @@ class AgentSettings:
     recorder: bool
     world_timeout: float = 10.0
     """Seconds without a message from the world before the agent saves and ends."""
+    diagnostics_every: int = 1
+    """Diagnostics after every this many updates of an episode, and after its last."""
     checkpoint_every: int = 0
     """Also save every this many updates (0: at episode ends and on shutdown only)."""
     rejoin: int = 0
@@ -196,6 +200,12 @@ def _non_negative(name: str, value: int) -> int:
     return value
 
 
+def _at_least_one(name: str, value: int) -> int:
+    if value < 1:
+        raise ConfigError(f"parameter {name}: must be >= 1, got {value}")
+    return value
+
+
 def read_agent_settings(node: Node, index: int) -> AgentSettings:
     """``index`` names the node (agent_<i>), so it is given before any parameter is read."""
     values = _declare(node, {**_SCENARIO_PARAMS, **_AGENT_PARAMS})
@@ -217,6 +227,7 @@ def read_agent_settings(node: Node, index: int) -> AgentSettings:
         diagnostics=values["diagnostics"],
         recorder=values["recorder"],
         world_timeout=check_world_timeout(values["world_timeout"]),
+        diagnostics_every=_at_least_one("diagnostics_every", values["diagnostics_every"]),
         checkpoint_every=_non_negative("checkpoint_every", values["checkpoint_every"]),
         rejoin=_non_negative("rejoin", values["rejoin"]),
     )

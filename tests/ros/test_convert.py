@@ -110,3 +110,22 @@ def test_a_serialized_clock_reads_back_without_deserializing():
 
     ns = 12_345 * 100_000_000 + 7
     assert convert.clock_ns_from_cdr(serialize_message(convert.clock_msg(ns))) == ns
+
+
+@pytest.mark.parametrize("frame_id", ["", "a", "arena", "abcdefg", "a" * 12])
+@pytest.mark.parametrize("n", [1, 2, 32])
+def test_poses_read_from_the_bytes_equal_the_deserialized_message(n, frame_id):
+    from geometry_msgs.msg import PoseArray
+    from rclpy.serialization import deserialize_message, serialize_message
+
+    from swarm_nf_ros.ros.convert import poses_from_cdr, poses_from_msg, poses_msg, stamp_ns
+
+    positions = tuple((0.25 * i + 0.1, 36.0 - 0.5 * i) for i in range(n))
+    msg = poses_msg(1_234_500_000_000 + 7, positions)
+    msg.header.frame_id = frame_id
+    cdr = serialize_message(msg)
+    decoded = deserialize_message(cdr, PoseArray)
+    assert poses_from_cdr(cdr) == (stamp_ns(decoded.header.stamp), poses_from_msg(decoded))
+    assert poses_from_cdr(cdr)[1] == list(positions)
+    with pytest.raises(ValueError, match="not a serialized PoseArray"):
+        poses_from_cdr(cdr[:-8])

@@ -17,6 +17,7 @@ from swarm_nf_ros.ros.testing import SystemTimeout
 from swarm_nf_ros.ros.topics import (
     EPISODE,
     EVENT_QOS,
+    STEP_QOS,
     action_topic,
     diagnostics_topic,
     reward_topic,
@@ -184,3 +185,19 @@ def test_the_world_announces_every_event_of_the_run_in_order(swarm_system):
     assert {(a.episode, a.agent, a.step) for a in arrivals} == {
         (r.episode, i, step) for r in ends for i, step in enumerate(r.arrivals) if step}
     assert heard[-1] == RunFinished(episodes=2, steps=sum(r.steps for r in ends) + 1)
+
+
+def test_diagnostics_every_k_updates_and_after_each_episodes_last(swarm_system):
+    every = 7
+    heard: list[int] = []
+    with swarm_system("paper-b-individual", episodes=3, overrides=["world.max_steps=60"],
+                      agent_params={1: {"diagnostics_every": every}}) as system:
+        system.world.create_subscription(
+            DiagnosticArray, diagnostics_topic(1), lambda m: heard.append(
+                int(next(kv.value for kv in m.status[0].values if kv.key == "episode"))),
+            STEP_QOS)
+        result = system.wait_finished(timeout_s=60)
+        expected = [e.episode for e in result.episodes
+                    for _ in range(((e.arrivals[1] or e.steps) - 1) // every + 1)]
+        system.wait_until(lambda: len(heard) >= len(expected), 5, "the diagnostics")
+    assert heard == expected  # agent_1: after updates 7, 14, ... and the last of each episode
