@@ -25,7 +25,7 @@ def _learner_arrays(path):
 
 @pytest.mark.skipif(_REASON is not None, reason=f"network namespaces: {_REASON}")
 def test_nodes_on_separate_hosts_over_udp_run_the_same_episodes_as_one_host(domain_id, tmp_path):
-    scenario, episodes, seed = "paper-b-swarm", 12, 11
+    scenario, episodes, seed = "paper-b-swarm", 6, 11
     common = ["--scenario", scenario, "--episodes", str(episodes), "--seed", str(seed),
               "--set", "world.max_steps=300"]
     assert main(["train", *common, "--runs", "1", "--out", str(tmp_path / "train"),

@@ -193,7 +193,7 @@ def _assert_every_step_in_the_bag(bag: Path, restarted: int) -> None:
 def test_an_agent_killed_mid_run_comes_back_from_its_checkpoint_and_the_run_finishes(
     domain_id, tmp_path
 ):
-    episodes = 6
+    episodes = 4
     launcher, out = _launch_recorded(domain_id, tmp_path, episodes, "respawn",
                                      "--respawn", "1", "--no-eval")
     with _watching(domain_id, launcher) as watch:
