@@ -1,5 +1,6 @@
-"""Agents that die and come back: the world's hold (no DDS), a new process's way back into the
-run (no DDS), and `swarm-nf run --respawn` with an agent process SIGKILLed mid-run."""
+"""Agents that die and come back: the world's hold (no DDS), the launcher's restarts, and
+`swarm-nf run --respawn` with an agent process SIGKILLed mid-run (a new process's way back
+into the run: tests/ros/test_rejoin.py)."""
 
 import json
 import os
@@ -12,9 +13,8 @@ import pytest
 
 from swarm_nf_ros.core.actor_critic import FuzzyActorCritic
 from swarm_nf_ros.ros.events import AgentBack, AgentMissing, decode_event, encode_event
-from swarm_nf_ros.ros.lockstep import Phase, SendReward, SendState
-from swarm_nf_ros.ros.names import Status
-from swarm_nf_ros.ros.rejoin import RejoinGate, learner_digest
+from swarm_nf_ros.ros.lockstep import Phase, SendState
+from swarm_nf_ros.ros.rejoin import learner_digest
 from swarm_nf_ros.ros.respawn import Respawner
 from swarm_nf_ros.ros.runtime import spin_until
 from tests.ros.test_launch import _child, _launch_recorded, _watching
@@ -85,53 +85,9 @@ def test_the_respawn_events_round_trip():
         assert decode_event(kind, values) == event
 
 
-# --- a new process's way back in --------------------------------------------------------------
-
 def _back(ns, acting=True, returns=1, agent=1):
     return AgentBack(episode=2, agent=agent, step=ns // PERIOD, ns=ns, returns=returns,
                      acting=acting, held_s=1.0)
-
-
-def test_a_new_process_acts_first_on_the_step_the_world_announces():
-    gate = RejoinGate(1, process=1)
-    # The history it hears at once: an old start, old steps, the held step 40.
-    for t in range(30, 41):
-        assert gate.add_pose(t * PERIOD, f"x{t}") == []
-    assert gate.add_reward(30 * PERIOD, 0.0, Status.START, 2) == []
-    for t in range(31, 41):
-        assert gate.add_reward(t * PERIOD, -0.1, Status.TRAVELLING, 2) == []
-    assert gate.on_back(_back(40 * PERIOD, returns=0)) == []  # an earlier process's event
-    assert gate.on_back(_back(40 * PERIOD, agent=0)) == []  # another agent's
-    (first,) = gate.on_back(_back(40 * PERIOD))
-    assert (first.ns, first.status, first.x) == (40 * PERIOD, Status.TRAVELLING, "x40")
-    assert gate.add_reward(39 * PERIOD, -0.1, Status.TRAVELLING, 2) == []  # late history
-    assert gate.add_pose(41 * PERIOD, "x41") == []
-    (nxt,) = gate.add_reward(41 * PERIOD, 1.0, Status.ARRIVED, 2)
-    assert (nxt.ns, nxt.status) == (41 * PERIOD, Status.ARRIVED)
-
-
-def test_a_new_process_whose_action_was_in_starts_on_the_next_step():
-    gate = RejoinGate(1, process=1)
-    gate.add_pose(40 * PERIOD, "x40")
-    gate.add_reward(40 * PERIOD, -0.1, Status.TRAVELLING, 2)
-    assert gate.on_back(_back(40 * PERIOD, acting=False)) == []
-    gate.add_reward(41 * PERIOD, -0.1, Status.TRAVELLING, 2)
-    (first,) = gate.add_pose(41 * PERIOD, "x41")
-    assert (first.ns, first.status) == (41 * PERIOD, Status.TRAVELLING)
-
-
-def test_the_learner_digest_tells_learners_apart(tmp_path):
-    from swarm_nf_ros.config import LearnerConfig
-
-    a = FuzzyActorCritic(LearnerConfig(), 2, np.random.default_rng(0))
-    a.reset((0.0, 0.0))
-    a.act()
-    a.update(-0.1, (1.0, 0.0), False)
-    path = a.save(tmp_path / "a.npz")
-    assert learner_digest(FuzzyActorCritic.load(path).state_arrays()) == learner_digest(
-        a.state_arrays())
-    b = FuzzyActorCritic(LearnerConfig(), 2, np.random.default_rng(0))
-    assert learner_digest(b.state_arrays()) != learner_digest(a.state_arrays())
 
 
 # --- the launcher's part ----------------------------------------------------------------------
