@@ -1,7 +1,7 @@
 """Lockstep rate of the ROS 2 system against bare rclpy with the same message pattern.
 
-For N = 1, 2, 4, 8 agents, in one process and as separate processes, it measures world steps per
-second of
+For N = 1, 2, 4, 8, 16, 32 agents, in one process and as separate processes, it measures world
+steps per second of
 
 * **system**: ``swarm-nf run`` (world node + N learning agent nodes), and
 * **bare**: the same topics, types, QoS and lockstep (the world publishes N rewards, the poses
@@ -18,7 +18,11 @@ prints the start-up time to the first step of ``swarm-nf run``, and per row the 
 machine's CPU time its hypervisor took meanwhile ("steal", from /proc/stat): on this virtual
 machine it ranged from a few per cent to half, and every rate falls with it.
 
-    python benchmarks/bench_ros.py [--steps 3000] [--agents 1,2,4,8] [--repeat 3]
+With ``--system-only`` it measures only the system: steps/s, the start-up time to the first
+step and each process's peak memory (VmHWM, polled from /proc while the run lasts).
+
+    python benchmarks/bench_ros.py [--steps 3000] [--agents 1,2,4,8,16,32] [--repeat 3]
+    python benchmarks/bench_ros.py --system-only --steps 1000 --repeat 1
 """
 
 from __future__ import annotations
@@ -32,6 +36,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Sequence
 from pathlib import Path
 
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
@@ -204,7 +209,7 @@ def _reader_main(config: str, bag_root: str) -> None:
 
 
 def _scenario_file(n: int, steps_per_episode: int, tmp: Path) -> Path:
-    starts = [[1 + 2 * i, 1] for i in range(n)]
+    starts = [[1 + 2 * (i % 16), 1 + 2 * (i // 16)] for i in range(n)]  # rows of 16
     path = tmp / f"bench_{n}.yaml"
     path.write_text(json.dumps({
         "name": f"bench-{n}-agents",
@@ -217,20 +222,21 @@ def _scenario_file(n: int, steps_per_episode: int, tmp: Path) -> Path:
 
 def _run_system(
     n: int, steps: int, domain_id: int, in_process: bool, tmp: Path, record: bool,
-    reader: bool = False, foreground: bool = False,
+    reader: bool = False, foreground: bool = False, extra: Sequence[str] = (),
+    extra_env: dict[str, str] | None = None,
 ) -> dict[str, float]:
     per_episode = 500
     episodes = max(1, steps // per_episode)
     kind = ("bag_fg" if foreground else "bag") if record else "reader" if reader else "nobag"
-    out = tmp / f"run_{n}_{'inproc' if in_process else 'procs'}_{kind}"
+    out = tmp / f"run_{n}_{'inproc' if in_process else 'procs'}_{kind}{len(extra)}{extra_env}"
     shutil.rmtree(out, ignore_errors=True)
     bag = ["--bag-root", str(tmp / "bags")] if record else ["--no-record"]
     scenario = str(_scenario_file(n, per_episode, tmp))
     cmd = [sys.executable, "-m", "swarm_nf_ros.cli", "run", "--config", scenario,
            "--episodes", str(episodes),
            "--out", str(out), "--quiet", *bag, *(["--in-process"] if in_process else []),
-           *(["--foreground-recorder"] if foreground else [])]
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id))
+           *(["--foreground-recorder"] if foreground else []), *extra]
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), **(extra_env or {}))
     proc = None
     if reader:
         proc = subprocess.Popen(
@@ -240,7 +246,9 @@ def _run_system(
         if proc.stdout.readline().strip() != b"ready":
             raise RuntimeError("the reader did not start")
     try:
-        code = subprocess.run(cmd, env=env, stdout=subprocess.DEVNULL).returncode
+        launcher = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL)
+        memory = _peak_memory(launcher)
+        code = launcher.returncode
     finally:
         if proc is not None:
             try:
@@ -254,7 +262,44 @@ def _run_system(
         raise RuntimeError(f"run failed (N = {n}, domain {domain_id}); its logs: {kept}")
     result = json.loads((out / "run.json").read_text())
     # From the first episode's start event to the finished event, as the launcher saw them.
-    return {"rate": result["steps_per_s"], "startup": result["startup_s"]}
+    return {"rate": result["steps_per_s"], "startup": result["startup_s"], **memory}
+
+
+def _vm_hwm_mib(pid: int) -> float | None:
+    """A process's peak resident memory so far (VmHWM), MiB; None once it is gone."""
+    try:
+        for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1]) / 1024
+    except OSError:
+        return None
+    return None
+
+
+def _peak_memory(launcher: subprocess.Popen[bytes]) -> dict[str, float]:
+    """Until ``launcher`` exits: the peak resident memory of it and of each of its children, MiB
+    (``launcher``, ``world``, ``agent`` (the largest agent process), ``recorder``)."""
+    peaks: dict[str, float] = {}
+    while launcher.poll() is None:
+        pids = [launcher.pid]
+        try:
+            for task in Path(f"/proc/{launcher.pid}/task").iterdir():
+                pids += [int(c) for c in (task / "children").read_text().split()]
+        except OSError:
+            pass
+        for pid in pids:
+            try:
+                cmdline = Path(f"/proc/{pid}/cmdline").read_bytes()
+            except OSError:
+                continue
+            name = ("launcher" if pid == launcher.pid else "agent" if b"agent_node" in cmdline
+                    else "world" if b"world_node" in cmdline
+                    else "recorder" if b"recorder" in cmdline else "other")
+            hwm = _vm_hwm_mib(pid)
+            if hwm is not None:
+                peaks[name] = max(peaks.get(name, 0.0), hwm)
+        time.sleep(0.25)
+    return peaks
 
 
 def _cpu_times() -> tuple[int, int] | None:
@@ -271,12 +316,81 @@ def _steal(before: tuple[int, int] | None) -> str:
     return f"{(after[0] - before[0]) / (after[1] - before[1]):.0%}"
 
 
+def _system_only(args: argparse.Namespace, base_domain: int) -> int:
+    """``--system-only``: per N and mode, the system's steps/s, start-up to the first step and
+    each process's peak memory, as ratios to N = 1 of the same mode."""
+    k_diag = args.diagnostics_every
+    print(f"{'N':>3} {'mode':>11} {'steps/s':>8} {'vs N=1':>7} {'start-up s':>11} "
+          f"{'launcher MiB':>13} {'world MiB':>10} {'agent MiB':>10} {'total MiB':>10} "
+          f"{'steal':>6}" + (f" {f'diag/{k_diag}':>8} {'ratio':>6}" if k_diag else "")
+          + (f" {'obj poses':>9} {'x':>5}" if args.pose_baseline else ""))
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp_name:
+        tmp = Path(tmp_name)
+        k = 0
+        first: dict[bool, float] = {}
+        for n in (int(x) for x in args.agents.split(",")):
+            for in_process in (True, False):
+                runs, fewer, objects = [], [], []
+                times = _cpu_times()
+                for _ in range(args.repeat):
+                    k += 1
+                    runs.append(_run_system(n, args.steps, base_domain + k % 100, in_process,
+                                            tmp, False))
+                    if k_diag:  # the same run, diagnostics after every k_diag-th update only
+                        k += 1
+                        fewer.append(_run_system(
+                            n, args.steps, base_domain + k % 100, in_process, tmp, False,
+                            extra=["--diagnostics-every", str(k_diag)])["rate"])
+                    if args.pose_baseline:  # the same run, poses deserialized by rclpy
+                        k += 1
+                        objects.append(_run_system(
+                            n, args.steps, base_domain + k % 100, in_process, tmp, False,
+                            extra_env={"SWARM_NF_POSES": "messages"})["rate"])
+                rate = statistics.median(r["rate"] for r in runs)
+                first.setdefault(in_process, rate)
+                mem = {key: max(r.get(key, 0.0) for r in runs)
+                       for key in ("launcher", "world", "agent")}
+                total = mem["launcher"] + (0 if in_process else mem["world"] + n * mem["agent"])
+                mode = "one process" if in_process else "processes"
+                row = (f"{n:>3} {mode:>11} {rate:>8.0f} {rate / first[in_process]:>7.2f} "
+                       f"{statistics.median(r['startup'] for r in runs):>11.2f} "
+                       f"{mem['launcher']:>13.0f} "
+                       + (f"{'-':>10} {'-':>10}" if in_process
+                          else f"{mem['world']:>10.0f} {mem['agent']:>10.0f}")
+                       + f" {total:>10.0f} {_steal(times):>6}"
+                       + (f" {statistics.median(fewer):>8.0f} "
+                          f"{statistics.median(fewer) / rate:>6.2f}" if fewer else "")
+                       + (f" {statistics.median(objects):>9.0f} "
+                          f"{rate / statistics.median(objects):>5.2f}" if objects else ""))
+                rows.append(row)
+                print(row, flush=True)
+    print("obj poses: the same runs with the agents' poses deserialized into rclpy messages "
+          "(SWARM_NF_POSES=messages), the way before the agents read them from the bytes; "
+          "x: steps/s / obj poses")
+    print("diag/K: the same runs with --diagnostics-every K (ratio: its rate / steps/s)")
+    print("steps/s: median of the runs; memory: peak resident (VmHWM) of each process, the "
+          "largest over the runs (agent: the largest agent process); total: launcher + world + "
+          "N x agent (in one process: the launcher holds every node)")
+    remove_stale_shm()
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=3000, help="lockstep steps per measurement")
-    parser.add_argument("--agents", default="1,2,4,8", help="agent counts")
+    parser.add_argument("--agents", default="1,2,4,8,16,32", help="agent counts")
+    parser.add_argument("--system-only", action="store_true",
+                        help="only the system's rate, start-up and memory (no bare, reader or "
+                        "bag runs)")
     parser.add_argument("--repeat", type=int, default=3,
                         help="measurements of each kind, interleaved; the medians are printed")
+    parser.add_argument("--diagnostics-every", type=int, metavar="K",
+                        help="with --system-only: also each run with --diagnostics-every K, "
+                        "and its rate against the run with diagnostics after every update")
+    parser.add_argument("--pose-baseline", action="store_true",
+                        help="with --system-only: also each run with the poses deserialized by "
+                        "rclpy (SWARM_NF_POSES=messages), and the rate against it")
     parser.add_argument("--bare-agent", type=int, help=argparse.SUPPRESS)
     parser.add_argument("--reader", nargs=2, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
@@ -288,6 +402,8 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     use_fast_discovery()
     base_domain = 110 + os.getpid() % 20
+    if args.system_only:
+        return _system_only(args, base_domain)
     print(f"lockstep world steps/s, {args.steps} steps each, median of {args.repeat} interleaved "
           f"runs, {os.cpu_count()} cores, executor {os.environ.get('SWARM_NF_EXECUTOR', 'events')}")
     print(f"{'N':>3} {'mode':>11} {'bare':>7} {'system':>7} {'sys/bare':>9} {'+reader':>8} "

@@ -202,11 +202,31 @@ def cmd_run(args: argparse.Namespace) -> int:
         foxglove=None if args.foxglove is None else {
             "port": args.foxglove, "address": args.foxglove_address,
             "backlog": args.foxglove_backlog},
+        respawn=_respawn_limit(args),
+        agent_params=_agent_params(args),
     )
     code = launch(opts)
     if code == 0 and not args.no_eval:
         _evaluate_run(scenario, out)
     return code
+
+
+def _agent_params(args: argparse.Namespace) -> dict[str, Any]:
+    """``--diagnostics-every K``: K >= 1 (1, every update, is the agents' default)."""
+    if args.diagnostics_every is None:
+        return {}
+    if args.diagnostics_every < 1:
+        raise SwarmNfError(f"--diagnostics-every: must be >= 1, got {args.diagnostics_every}")
+    return {"diagnostics_every": args.diagnostics_every}
+
+
+def _respawn_limit(args: argparse.Namespace) -> int:
+    """``--respawn K``: K >= 0, and only for nodes as processes."""
+    if args.respawn < 0:
+        raise SwarmNfError(f"--respawn: must be >= 0, got {args.respawn}")
+    if args.respawn and args.in_process:
+        raise SwarmNfError("--respawn restarts agent processes: not with --in-process")
+    return int(args.respawn)
 
 
 def _evaluate_run(scenario: ScenarioConfig, out: Path) -> None:
@@ -420,6 +440,12 @@ def build_parser() -> argparse.ArgumentParser:
                    help="messages the Foxglove server queues per client before it drops that "
                    "client's oldest (default 1024)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--diagnostics-every", type=int, metavar="K",
+                   help="each agent publishes its diagnostics after every K updates of an "
+                   "episode and after its last (default 1: every update)")
+    p.add_argument("--respawn", type=int, default=0, metavar="K",
+                   help="start a dead agent's process again from its latest checkpoint, at "
+                   "most K times per agent; the world holds the lockstep meanwhile")
     p.add_argument("--no-eval", action="store_true",
                    help="skip the greedy evaluation of the saved learners after the run")
     p.set_defaults(func=cmd_run)

@@ -10,6 +10,7 @@ never subscribes to another agent's topics.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from collections.abc import Sequence
@@ -26,13 +27,21 @@ from swarm_nf_ros.core.actor_critic import FuzzyActorCritic
 from swarm_nf_ros.core.observation import input_size, observe
 from swarm_nf_ros.errors import ConfigError, describe_os_error
 from swarm_nf_ros.ros import convert
-from swarm_nf_ros.ros.events import EventError, RunAborted, RunFinished
+from swarm_nf_ros.ros.events import (
+    AgentBack,
+    AgentMissing,
+    EventError,
+    RunAborted,
+    RunFinished,
+)
 from swarm_nf_ros.ros.guard import PublisherGuard, write_node_report
 from swarm_nf_ros.ros.pairing import Paired, StampPairing
 from swarm_nf_ros.ros.params import AgentSettings, read_agent_settings
 from swarm_nf_ros.ros.policy import Foreign, PublisherPolicy
+from swarm_nf_ros.ros.rejoin import RejoinGate, learner_digest
 from swarm_nf_ros.ros.runtime import node_main
 from swarm_nf_ros.ros.topics import (
+    ACTION_QOS,
     EPISODE,
     EVENT_QOS,
     POSES,
@@ -43,6 +52,7 @@ from swarm_nf_ros.ros.topics import (
     input_qos,
     reward_topic,
 )
+from swarm_nf_ros.ros.watchdog import WorldWatchdog
 from swarm_nf_ros.seeding import agent_rng
 
 __all__ = ["AgentNode", "main"]
@@ -77,7 +87,9 @@ class AgentNode(Node):
         seed = s.scenario.experiment.seed
         rng = agent_rng(seed, index)
         if s.resume_from:
-            self.learner = FuzzyActorCritic.load(s.resume_from, s.scenario.learner, rng)
+            # A new process in a run in progress goes on with its predecessor's random stream.
+            self.learner = FuzzyActorCritic.load(
+                s.resume_from, s.scenario.learner, None if s.rejoin else rng)
         else:
             self.learner = FuzzyActorCritic(
                 s.scenario.learner, input_size(s.scenario.learner.inputs), rng
@@ -91,8 +103,15 @@ class AgentNode(Node):
         # Bounded above what the world can send an agent in one episode (world.max_steps
         # steps): see swarm_nf_ros.ros.pairing.
         cap = s.scenario.world.max_steps + 2
-        self._pairing: StampPairing[tuple[float, ...]] = StampPairing(
-            max_unpaired=cap + 8, horizon=cap, period_ns=s.step_period_ns)
+        self._pairing: StampPairing[tuple[float, ...]] | RejoinGate[tuple[float, ...]] = (
+            RejoinGate(index, s.rejoin) if s.rejoin else StampPairing(
+                max_unpaired=cap + 8, horizon=cap, period_ns=s.step_period_ns))
+        self._rejoining = s.rejoin > 0
+        """The next step is where this new process comes in (see swarm_nf_ros.ros.rejoin)."""
+        self._updates = 0
+        self._episode_updates = 0
+        """Updates in this episode: diagnostics go out after every ``diagnostics_every``-th and
+        after the episode's last."""
         self._done_at: float | None = None
         self._finished_at: float | None = None
         self._last_heard = time.monotonic()
@@ -100,7 +119,8 @@ class AgentNode(Node):
         """Messages refused at the boundary, per topic (never learned from)."""
         self._save_failed = False
         self.error: str | None = None
-        """Why this agent stopped before the end of the run (a foreign publisher), or None."""
+        """Why this agent stopped before the end of the run (a foreign publisher, a world gone
+        silent for ``world_timeout``), or None."""
         policy = PublisherPolicy(s.scenario.world.n_agents)
         self.guard = PublisherGuard(
             self, policy, policy.agent_reads(index),
@@ -108,8 +128,11 @@ class AgentNode(Node):
         )
         self._reward_topic = reward_topic(index)
         self._poses_sub: Any = None
+        self._watchdog = WorldWatchdog(s.world_timeout, time.monotonic())
+        if s.world_timeout:
+            self.create_timer(min(0.25, s.world_timeout / 4), self._watch_world)
 
-        self._action_pub = self.create_publisher(TwistStamped, "action", STEP_QOS)
+        self._action_pub = self.create_publisher(TwistStamped, "action", ACTION_QOS)
         self._diag_pub = (
             self.create_publisher(DiagnosticArray, "diagnostics", STEP_QOS)
             if s.diagnostics
@@ -129,6 +152,8 @@ class AgentNode(Node):
             f"{s.scenario.name}: agent {index} of {s.scenario.world.n_agents}, seed {seed}, "
             f"learning {'on' if s.learning else 'off'}"
             + (f", resumed from {s.resume_from}" if s.resume_from else "")
+            + (f"; new process {s.rejoin} of a run in progress, learner sha256 "
+               f"{learner_digest(self.learner.state_arrays())}" if s.rejoin else "")
         )
 
     def _join_poses(self) -> None:
@@ -144,14 +169,32 @@ class AgentNode(Node):
                 return
             self._join_timer.cancel()
             self._join_timer = None
+        # raw: an agent reads the poses out of the bytes (convert.poses_from_cdr), which costs
+        # a fraction of rclpy's deserializing of every agent's pose into objects.
+        raw = os.environ.get("SWARM_NF_POSES", "cdr") == "cdr"
         self._poses_sub = self.create_subscription(
-            PoseArray, POSES, self._on_poses, input_qos(STEP_QOS))
+            PoseArray, POSES, self._on_poses_cdr if raw else self._on_poses,
+            input_qos(STEP_QOS), raw=raw)
 
     # --- messages in: each through the publisher guard ---------------------------------------
 
+    def _on_poses_cdr(self, cdr: bytes) -> None:
+        try:
+            ns, poses = convert.poses_from_cdr(cdr)
+            frame_id = convert.frame_id_from_cdr(cdr)
+        except ValueError as exc:
+            self._refuse(POSES, str(exc))
+            return
+        self._admit_poses(ns, frame_id, poses)
+
     def _on_poses(self, msg: PoseArray) -> None:
+        """Deserialized poses (SWARM_NF_POSES=messages: the benchmarks' baseline)."""
+        self._admit_poses(convert.stamp_ns(msg.header.stamp), msg.header.frame_id,
+                          convert.poses_from_msg(msg))
+
+    def _admit_poses(self, ns: int, frame_id: str, poses: list[tuple[float, float]]) -> None:
         self.guard.admit(POSES, self._poses_sub.get_publisher_count(),
-                         partial(self._take_poses, msg))
+                         partial(self._take_poses, ns, frame_id, poses))
 
     def _on_reward(self, msg: Vector3Stamped) -> None:
         self.guard.admit(self._reward_topic, self._reward_sub.get_publisher_count(),
@@ -185,24 +228,26 @@ class AgentNode(Node):
         if after > before:
             self._refuse(topic, "stale, duplicate or too far ahead of the current step")
 
-    def _take_poses(self, msg: PoseArray) -> None:
+    def _take_poses(self, ns: int, frame_id: str, poses: list[tuple[float, float]]) -> None:
         self._last_heard = time.monotonic()
+        self._watchdog.heard(self._last_heard)
         world = self.settings.scenario.world
         try:
-            poses = convert.checked_poses(msg, world.n_agents, world.width, world.height)
+            poses = convert.checked_pose_list(frame_id, poses, world.n_agents, world.width,
+                                              world.height)
         except convert.MessageError as exc:
             self._refuse(POSES, str(exc))
             return
         cfg = self.learner.config
         pairing = self._pairing
         before = pairing.refused_poses
-        steps = pairing.add_pose(convert.stamp_ns(msg.header.stamp),
-                                 observe(cfg.inputs, cfg.neighbour_clip, poses, self.index))
+        steps = pairing.add_pose(ns, observe(cfg.inputs, cfg.neighbour_clip, poses, self.index))
         self._count_pairing_refusals(POSES, before, pairing.refused_poses)
         self._learn(steps)
 
     def _take_reward(self, msg: Vector3Stamped) -> None:
         self._last_heard = time.monotonic()
+        self._watchdog.heard(self._last_heard)
         try:
             reward = convert.checked_reward(msg)
         except convert.MessageError as exc:
@@ -215,11 +260,16 @@ class AgentNode(Node):
         self._learn(steps)
 
     def _take_event(self, msg: DiagnosticArray) -> None:
+        self._watchdog.heard(time.monotonic())
         try:
             _, event = convert.event_from_msg(msg)
         except EventError as exc:
             self._refuse(EPISODE, str(exc))
             return
+        if isinstance(event, AgentMissing):
+            self._watchdog.quiet_for(time.monotonic(), event.wait_s)
+        if isinstance(event, AgentBack) and isinstance(self._pairing, RejoinGate):
+            self._learn(self._pairing.on_back(event))
         if isinstance(event, RunFinished):
             # Believed once this agent has done every episode of the run; otherwise only once
             # nothing more comes for _QUIET_S (a finished that is not the world's changes nothing
@@ -244,6 +294,21 @@ class AgentNode(Node):
         self._save(last=True)
         self.done.set_result(kind)
 
+    def _watch_world(self) -> None:
+        """A world gone silent for ``world_timeout`` (killed, or on a host that went away)
+        ends this agent: it saves its learner and exits with the reason (exit 1)."""
+        watchdog = self._watchdog
+        if self.done.done():
+            return
+        seen = not watchdog.contact and self.count_publishers(POSES) > 0
+        silence = watchdog.expired(time.monotonic(), seen)
+        if silence is None:
+            return
+        self._save()
+        saved = f"; learner saved to {self.settings.checkpoint}" if self.settings.checkpoint else ""
+        self.error = watchdog.reason(silence) + saved
+        self.done.set_result("orphaned")
+
     # --- the learner ------------------------------------------------------------------------
 
     def _learn(self, steps: list[Paired[tuple[float, ...]]]) -> None:
@@ -251,15 +316,32 @@ class AgentNode(Node):
         act while travelling) on every other step."""
         learner = self.learner
         for step in steps:
+            if self._rejoining:
+                self._rejoining = False
+                self.get_logger().info(f"rejoined at episode {step.episode}, {step.ns} ns")
+                if step.status is Status.TRAVELLING:  # mid-episode: from this state on
+                    self._episode = step.episode
+                    learner.reset(step.x)
+                    self._act(step.ns)
+                    continue
+                if step.status is not Status.START:
+                    continue
             if step.status is Status.START:
                 self._episode = step.episode
+                self._episode_updates = 0
                 learner.reset(step.x)
                 self._act(step.ns)
                 continue
             learner.update(step.reward, step.x, step.status is Status.ARRIVED)
+            self._updates += 1
+            self._episode_updates += 1
             if step.status is Status.TRAVELLING:
                 self._act(step.ns)  # first: the world is waiting for it
-                self._publish_diagnostics(step.ns)
+                if self._episode_updates % self.settings.diagnostics_every == 0:
+                    self._publish_diagnostics(step.ns)
+                every = self.settings.checkpoint_every
+                if every and self._updates % every == 0:
+                    self._save()
             else:
                 self._publish_diagnostics(step.ns)
                 self.episodes_done += 1

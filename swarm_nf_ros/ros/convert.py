@@ -106,9 +106,16 @@ def checked_poses(
 ) -> list[tuple[float, float]]:
     """The poses of a /swarm/poses message, refused (:class:`MessageError`) unless there is one
     per agent, each finite and inside the arena [0, width] x [0, height]."""
-    if msg.header.frame_id != FRAME_ID:
-        raise MessageError(f"poses: frame {msg.header.frame_id!r}, not {FRAME_ID!r}")
     poses = [(p.position.x, p.position.y) for p in msg.poses]
+    return checked_pose_list(msg.header.frame_id, poses, n_agents, width, height)
+
+
+def checked_pose_list(
+    frame_id: str, poses: list[tuple[float, float]], n_agents: int, width: float, height: float
+) -> list[tuple[float, float]]:
+    """:func:`checked_poses` for poses already read (by :func:`poses_from_cdr`)."""
+    if frame_id != FRAME_ID:
+        raise MessageError(f"poses: frame {frame_id!r}, not {FRAME_ID!r}")
     if len(poses) != n_agents:
         raise MessageError(f"poses: {len(poses)} poses for {n_agents} agents")
     for i, (x, y) in enumerate(poses):
@@ -131,6 +138,49 @@ def checked_reward(msg: Vector3Stamped) -> tuple[int, float, Status, int]:
     if not (math.isfinite(v.z) and v.z >= 1 and float(v.z).is_integer()):
         raise MessageError(f"reward: not an episode number: {v.z}")
     return reward_from_msg(msg)
+
+
+def _aligned(offset: int, size: int) -> int:
+    """``offset`` into a CDR buffer moved up to the next multiple of ``size``, counted from the
+    end of the 4-byte encapsulation header (XCDR1: primitives align to their own size)."""
+    return 4 + -(-(offset - 4) // size) * size
+
+
+def frame_id_from_cdr(cdr: bytes) -> str:
+    """The header's frame_id of a serialized message whose first field is a std_msgs/Header."""
+    e = "<" if cdr[1] == 1 else ">"
+    try:
+        (frame_len,) = struct.unpack_from(e + "I", cdr, 12)
+        if frame_len < 1 or 16 + frame_len > len(cdr):
+            raise struct.error(f"frame_id of {frame_len} bytes")
+    except struct.error as exc:
+        raise ValueError(
+            f"not a serialized message with a header ({len(cdr)} bytes: {exc})") from None
+    return cdr[16:16 + frame_len - 1].decode("utf-8", errors="replace")
+
+
+def poses_from_cdr(cdr: bytes) -> tuple[int, list[tuple[float, float]]]:
+    """The stamp (ns) and every agent's (x, y) of a serialized geometry_msgs/PoseArray, read
+    without deserializing the message.
+
+    rclpy would build a Pose, a Point and a Quaternion object per agent for every agent that
+    hears the poses, so N agents cost N x N objects per step; this reads the 2 doubles each
+    agent needs out of the bytes: header (int32 sec, uint32 nanosec, string frame_id), then a
+    uint32 count and 7 doubles per pose (position x, y, z, orientation x, y, z, w).
+    """
+    e = "<" if cdr[1] == 1 else ">"
+    try:
+        sec, nanosec, frame_len = struct.unpack_from(e + "iII", cdr, 4)
+        offset = _aligned(16 + frame_len, 4)
+        (count,) = struct.unpack_from(e + "I", cdr, offset)
+        offset = _aligned(offset + 4, 8)
+        if offset + 56 * count > len(cdr):
+            raise struct.error(f"{count} poses need {offset + 56 * count} bytes")
+        values = struct.unpack_from(f"{e}{7 * count}d", cdr, offset)
+    except struct.error as exc:
+        raise ValueError(f"not a serialized PoseArray ({len(cdr)} bytes: {exc})") from None
+    poses = list(zip(values[0::7], values[1::7]))
+    return int(sec) * _NS + int(nanosec), poses
 
 
 def reward_msg(ns: int, reward: float, status: Status, episode: int) -> Vector3Stamped:

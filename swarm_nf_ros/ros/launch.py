@@ -16,7 +16,7 @@ import signal
 import subprocess
 import sys
 import time
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal
@@ -26,6 +26,7 @@ import yaml
 from swarm_nf_ros.config import ScenarioConfig
 from swarm_nf_ros.errors import SwarmNfError, describe_os_error
 from swarm_nf_ros.ros.events import (
+    AgentBack,
     EpisodeEnded,
     EpisodeRecord,
     EpisodeStarted,
@@ -37,6 +38,7 @@ from swarm_nf_ros.ros.events import (
 from swarm_nf_ros.progress import Progress, episode_progress
 
 if TYPE_CHECKING:
+    from swarm_nf_ros.ros.respawn import Respawner
     from swarm_nf_ros.ros.system import InProcessRun
 
 __all__ = [
@@ -75,6 +77,9 @@ class LaunchOptions:
     """Serve the topics live over the Foxglove WebSocket protocol: the bridge's parameters
     (``port``, ``address``, ``backlog``); None starts no bridge. As processes only."""
 
+    respawn: int = 0
+    """As processes: start a dead agent's process again, at most this many times per agent
+    (swarm_nf_ros.ros.respawn); the world then holds the lockstep for it (its ``respawn``)."""
 
 MAX_AGENTS = 64
 """The most agents one ``swarm-nf run`` starts: a node process each (see :data:`NODE_MIB`)."""
@@ -249,6 +254,8 @@ def _recorder_params(opts: LaunchOptions) -> dict[str, Any]:
 
 def _write_params_file(opts: LaunchOptions, path: Path) -> None:
     world = dict(opts.world_params)
+    if opts.respawn:
+        world["respawn"] = True  # hold the lockstep for a dead agent's new process
     shared = _shared_params(opts)
     doc: dict[str, Any] = {"/**": {"ros__parameters": shared}}
     if opts.bag_root is not None:
@@ -278,6 +285,8 @@ class RunLog:
         self.first_step_at: float | None = None
         self.final_at: float | None = None
         self.progress = progress
+        self.backs: list[AgentBack] = []
+        """The world's ``back`` events: new agent processes it went on with (``respawn``)."""
 
     def on_event(self, event: Event, now: float) -> None:
         if isinstance(event, EpisodeStarted):
@@ -290,6 +299,8 @@ class RunLog:
         elif isinstance(event, (RunFinished, RunAborted)):
             self.final = event
             self.final_at = now
+        elif isinstance(event, AgentBack):
+            self.backs.append(event)
 
     def steps_per_s(self) -> float | None:
         """Lockstep steps per wall second, from the first episode start to the end event."""
@@ -421,6 +432,7 @@ def _launch_processes(
                     preexec_fn=_die_with_parent,
                 )
         recorder = procs.get("recorder")
+        respawner = _respawner(opts, commands, env, logs, t0)
         while not stop.requested and procs["world"].poll() is None:
             monitor.spin_once(0.1)
             if recorder is not None and recorder.poll() is not None and monitor.log.final is None:
@@ -428,6 +440,8 @@ def _launch_processes(
                 # more, so it stops now rather than go on unrecorded.
                 failure = _recorder_failure(logs / "recorder.log", recorder.returncode)
                 break
+            if respawner and monitor.log.first_step_at is not None and monitor.log.final is None:
+                respawner.check(procs, time.monotonic())
         deadline = time.monotonic() + (0 if failure else _STOP_GRACE_S)
         while (not stop.requested and any(p.poll() is None for p in procs.values())
                and time.monotonic() < deadline):
@@ -437,7 +451,32 @@ def _launch_processes(
         monitor.close(destroy=False)
     codes = {name: p.returncode for name, p in procs.items()}
     remove_stale_shm()  # what the children's hard exit left in /dev/shm
-    return _report(opts, monitor.log, codes, domain_id, t0, stop.requested, failure)
+    restarts: tuple[dict[str, Any], ...] = ()
+    if respawner is not None:
+        respawner.on_back(monitor.log.backs)
+        restarts = tuple(r.as_json() for r in respawner.restarts)
+    return _report(opts, monitor.log, codes, domain_id, t0, stop.requested, failure, restarts)
+
+
+def _respawner(
+    opts: LaunchOptions, commands: dict[str, list[str]], env: dict[str, str], logs: Path,
+    t0: float,
+) -> Respawner | None:
+    """With ``respawn``: what starts an agent's process again (its log goes on in the same file)."""
+    from swarm_nf_ros.ros.respawn import Respawner
+
+    def start(name: str, extra: Sequence[str]) -> subprocess.Popen[bytes]:
+        with open(logs / f"{name}.log", "ab") as log:
+            log.write(f"--- {name}: a new process ({' '.join(extra)}) ---\n".encode())
+            log.flush()
+            return subprocess.Popen(
+                [*commands[name], *extra], env=env, stdout=log, stderr=subprocess.STDOUT,
+                preexec_fn=_die_with_parent,
+            )
+
+    if not opts.respawn:
+        return None
+    return Respawner(opts.respawn, opts.out_dir / "learners", start, t0)
 
 
 def _launch_in_process(opts: LaunchOptions, domain_id: int, stop: _StopRequest) -> int:
@@ -520,6 +559,8 @@ class RunReport:
     """Every foreign publisher a node saw (with ``--allow-foreign-publishers`` the run went on)."""
     refused: Mapping[str, Mapping[str, int]] = field(default_factory=dict)
     """Per node, the messages it refused per topic (content checks at the boundary)."""
+    restarts: tuple[Mapping[str, Any], ...] = ()
+    """With ``--respawn``: each new agent process (swarm_nf_ros.ros.respawn.Restart)."""
 
     def as_json(self) -> dict[str, Any]:
         episodes = [{"episode": r.episode, "steps": r.steps, "capped": r.capped,
@@ -574,6 +615,7 @@ def _report(
     t0: float,
     interrupted: bool,
     failure: str | None = None,
+    restarts: tuple[Mapping[str, Any], ...] = (),
 ) -> int:
     """Write run.json and print the outcome; ``failure``: why the launcher stopped the run."""
     wall_s = round(time.monotonic() - t0, 3)
@@ -593,6 +635,7 @@ def _report(
         bag=None if opts.bag_root is None else str(opts.bag_root / opts.bag_name),
         foreign_publishers=foreign,
         refused=refused,
+        restarts=restarts,
     )
     try:
         write_run_report(opts.out_dir / "run.json", report)

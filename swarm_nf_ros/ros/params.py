@@ -18,6 +18,7 @@ from swarm_nf_ros.bag.mcap_file import COMPRESSIONS, Compression
 from swarm_nf_ros.config import ScenarioConfig, apply_overrides
 from swarm_nf_ros.errors import ConfigError
 from swarm_nf_ros.ros.lockstep import LockstepConfig
+from swarm_nf_ros.ros.watchdog import check_world_timeout
 from swarm_nf_ros.scenarios import resolve
 
 __all__ = [
@@ -63,7 +64,11 @@ _WORLD_PARAMS: dict[str, tuple[Any, str]] = {
                          "before it steps on without waiting for it again"),
     "marker_every": (10, "publish the agents' markers on /swarm/markers every this many steps "
                      "(and at each episode's end); 0: none (the arena's still once per episode)"),
+    "respawn": (False, "hold the lockstep while an agent's process is gone, until a new one "
+                "joins (swarm-nf run --respawn sets it)"),
 }
+_WORLD_TIMEOUT = ("seconds without a message from the world after which this node ends by "
+                  "itself (an agent saves its learner first); 0: wait for ever")
 _AGENT_PARAMS: dict[str, tuple[Any, str]] = {
     "learning": (True, "false freezes the learner's weights (evaluation)"),
     "greedy": (False, "select actions by argmax instead of the Boltzmann policy (Eq. 6)"),
@@ -73,6 +78,14 @@ _AGENT_PARAMS: dict[str, tuple[Any, str]] = {
     "diagnostics": (True, "publish TD error, V and net size after every update"),
     "recorder": (False, "a recorder records the run: subscribe to the poses (which the world "
                  "waits on) only once the recorder is matched on this agent's topics"),
+    "world_timeout": (10.0, _WORLD_TIMEOUT),
+    "diagnostics_every": (1, "publish the diagnostics after every this many updates of an "
+                          "episode (and after its last); 1: after every update"),
+    "checkpoint_every": (0, "also save the learner to checkpoint every this many updates; "
+                         "0: only after each episode and on shutdown"),
+    "rejoin": (0, "n > 0: this is the n-th new process of an agent whose process died in a run "
+               "in progress (swarm-nf run --respawn sets it): resume from resume_from with its "
+               "saved random stream, and act from the step the world announces"),
 }
 _RECORDER_PARAMS: dict[str, tuple[Any, str]] = {
     "bag_root": ("msg_bags", "folder of the bags"),
@@ -82,6 +95,7 @@ _RECORDER_PARAMS: dict[str, tuple[Any, str]] = {
     "writer_process": (False, "write the bag from a child process (for a recorder that "
                        "shares an executor with the lockstep nodes)"),
     "bag_compression": (COMPRESSIONS[0], f"chunk compression: {', '.join(COMPRESSIONS)}"),
+    "world_timeout": (10.0, _WORLD_TIMEOUT),
 }
 
 
@@ -115,6 +129,8 @@ class RecorderSettings:
     bag_compression: Compression
     """The MCAP chunks' compression (zstd, lz4 or none)."""
     guard: GuardSettings = GuardSettings()
+    world_timeout: float = 10.0
+    """Seconds without a message from the world before the recorder closes its bag and ends."""
 
 
 @dataclass(frozen=True)
@@ -129,6 +145,14 @@ class AgentSettings:
     recorder: bool
     guard: GuardSettings = GuardSettings()
     step_period_ns: int = 100_000_000
+    world_timeout: float = 10.0
+    """Seconds without a message from the world before the agent saves and ends."""
+    diagnostics_every: int = 1
+    """Diagnostics after every this many updates of an episode, and after its last."""
+    checkpoint_every: int = 0
+    """Also save every this many updates (0: at episode ends and on shutdown only)."""
+    rejoin: int = 0
+    """n > 0: the n-th new process of this agent, joining a run in progress."""
 
 
 def _declare(node: Node, params: dict[str, tuple[Any, str]]) -> dict[str, Any]:
@@ -188,6 +212,7 @@ def read_world_settings(node: Node) -> WorldSettings:
             recorder=values["recorder"],
             recorder_window=values["recorder_window"],
             recorder_timeout=values["recorder_timeout"],
+            respawn=values["respawn"],
         )
     except ConfigError as exc:  # its fields are named as the parameters are
         raise ConfigError(f"parameter {exc}") from None
@@ -213,6 +238,7 @@ def read_recorder_settings(node: Node) -> RecorderSettings:
         writer_process=values["writer_process"],
         guard=_guard(values),
         bag_compression=compression,
+        world_timeout=check_world_timeout(values["world_timeout"]),
     )
 
 
@@ -234,6 +260,18 @@ def initial_learner(scenario: ScenarioConfig, index: int, resume_from: str = "")
             f"swarm-nf run does not pretrain: train them (swarm-nf train --scenario "
             f"{exp.pretrain} --runs 1 --out DIR) and add --set experiment.init_from=DIR/learners")
     return ""
+
+
+def _non_negative(name: str, value: int) -> int:
+    if value < 0:
+        raise ConfigError(f"parameter {name}: must be >= 0, got {value}")
+    return value
+
+
+def _at_least_one(name: str, value: int) -> int:
+    if value < 1:
+        raise ConfigError(f"parameter {name}: must be >= 1, got {value}")
+    return value
 
 
 def read_agent_settings(node: Node, index: int) -> AgentSettings:
@@ -259,6 +297,10 @@ def read_agent_settings(node: Node, index: int) -> AgentSettings:
         recorder=values["recorder"],
         guard=_guard(values),
         step_period_ns=round(values["step_period"] * 1e9),
+        world_timeout=check_world_timeout(values["world_timeout"]),
+        diagnostics_every=_at_least_one("diagnostics_every", values["diagnostics_every"]),
+        checkpoint_every=_non_negative("checkpoint_every", values["checkpoint_every"]),
+        rejoin=_non_negative("rejoin", values["rejoin"]),
     )
 
 

@@ -122,6 +122,9 @@ class PublisherPolicy:
     """The rightful publisher of every topic of a run with ``n_agents`` agents."""
 
     n_agents: int
+    respawn: bool = False
+    """Dead agent processes are restarted: while a dead one is still in the graph, its
+    successor is a second publisher of the same node on the agent's topics, and allowed."""
 
     def allowed(self, topic: str) -> NodeId | None:
         """The one node that may publish on ``topic``; None for a topic outside the run."""
@@ -137,7 +140,11 @@ class PublisherPolicy:
 
     def writers(self, topic: str) -> int:
         """How many publishers the rightful node has on ``topic``."""
-        return 2 if topic == MARKERS else 1
+        if topic == MARKERS:
+            return 2
+        if self.respawn and self.allowed(topic) not in (WORLD, RECORDER, None):
+            return 2
+        return 1
 
     def topics(self) -> tuple[str, ...]:
         """Every topic of the run."""

@@ -57,7 +57,7 @@ from swarm_nf_ros.bag.description import LOST_MESSAGES, RunDescription
 from swarm_nf_ros.bag.writer import BagSink, BagWriter, QosSpec
 from swarm_nf_ros.bag.writer_process import BagWriterProcess
 from swarm_nf_ros.ros import convert
-from swarm_nf_ros.ros.events import EventError, RunAborted, RunFinished
+from swarm_nf_ros.ros.events import AgentMissing, EventError, RunAborted, RunFinished
 from swarm_nf_ros.ros.guard import PublisherGuard
 from swarm_nf_ros.ros.params import RecorderSettings, read_recorder_settings
 from swarm_nf_ros.ros.policy import FOREIGN_PUBLISHERS_KEY, Foreign, PublisherPolicy
@@ -76,6 +76,7 @@ from swarm_nf_ros.ros.topics import (
     diagnostics_topic,
     reward_topic,
 )
+from swarm_nf_ros.ros.watchdog import WorldWatchdog
 
 __all__ = ["RecorderNode", "default_bag_name", "main", "system_topics"]
 
@@ -195,6 +196,9 @@ class RecorderNode(Node):
         policy = PublisherPolicy(n)
         self.guard = PublisherGuard(self, policy, [t for t, _, _ in system_topics(n)],
                                     allow=True, on_foreign=self._on_foreign)
+        self._watchdog = WorldWatchdog(s.world_timeout, self._last_message_at)
+        if s.world_timeout:
+            self.create_timer(min(0.25, s.world_timeout / 4), self._watch_world)
         self._join_timer = self.create_timer(0.01, self._join_poses)
         self.create_timer(DRAIN_PERIOD_S, self._drain)
         self.create_timer(0.05, self._check_end)
@@ -240,6 +244,8 @@ class RecorderNode(Node):
             return
         self._last_message_at = time.monotonic()
         clock, poses = newest[CLOCK], newest[POSES]
+        if clock is not None:  # /clock: only the world sends it
+            self._watchdog.heard(self._last_message_at)
         if clock is not None and poses is not None:
             # Both come every step, poses first: the world waits on the one that lags (their
             # header stamps sit where /clock's does).
@@ -291,11 +297,14 @@ class RecorderNode(Node):
             self.get_logger().info(_into_background())
 
     def _on_event(self, msg: DiagnosticArray) -> None:
+        self._watchdog.heard(time.monotonic())
         try:
             _, event = convert.event_from_msg(msg)
         except EventError as exc:
             self.get_logger().warning(f"ignored episode event: {exc}", throttle_duration_sec=5.0)
             return
+        if isinstance(event, AgentMissing):
+            self._watchdog.quiet_for(time.monotonic(), event.wait_s)
         if isinstance(event, (RunFinished, RunAborted)) and self._ended_at is None:
             self._ended_at = time.monotonic()
 
@@ -311,6 +320,20 @@ class RecorderNode(Node):
             return
         if time.monotonic() - max(self._ended_at, self._last_message_at) > _GRACE_S:
             self.on_shutdown()
+
+    def _watch_world(self) -> None:
+        """A world gone silent for ``world_timeout`` ends the recording: the bag is closed
+        with what it holds and the recorder exits with the reason (exit 1)."""
+        watchdog = self._watchdog
+        if self.done.done():
+            return
+        seen = not watchdog.contact and self.count_publishers(CLOCK) > 0
+        silence = watchdog.expired(time.monotonic(), seen)
+        if silence is None:
+            return
+        self.on_shutdown()
+        reason = f"{watchdog.reason(silence)}; closed {self.writer.folder}"
+        self.error = reason if self.error is None else f"{reason}; {self.error}"
 
     def ready_to_exit(self) -> bool:
         return True

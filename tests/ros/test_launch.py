@@ -62,7 +62,7 @@ def test_the_run_log_follows_the_episode_events_into_run_json(tmp_path):
     record = json.loads((tmp_path / "run.json").read_text())
     assert list(record) == ["scenario", "mode", "domain_id", "episodes", "end", "error",
                             "startup_s", "wall_s", "steps_per_s", "exit", "bag",
-                            "foreign_publishers", "refused"]
+                            "foreign_publishers", "refused", "restarts"]
     assert record["foreign_publishers"] == [] and record["refused"] == {}
     assert record["episodes"] == [
         {"episode": 1, "steps": 400, "capped": True, "timeouts": 2},
