@@ -9,11 +9,13 @@ from __future__ import annotations
 import json
 import os
 import tempfile
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, NotRequired, TypedDict
 
 from swarm_nf_ros.errors import SwarmNfError
+from swarm_nf_ros.world import Position
 
 __all__ = ["FuzzySize", "ResultsError", "Results", "RunRecord", "Summary", "read_results",
            "write_results"]
@@ -126,3 +128,57 @@ def read_results(path: Path) -> Results:
     results: Results = data  # what the readers need of it is checked above: the runs' curves
 
     return results
+
+
+# --- one episode, in memory ------------------------------------------------------------------
+
+ProgressFn = Callable[[int], None]
+"""Called after every episode with its step count."""
+
+
+@dataclass
+class EpisodeResult:
+    steps: int
+    """Steps until every agent arrived, or the cap."""
+    capped: bool
+    arrivals: list[int | None]
+    """Per agent, the step on which it arrived (None if it did not)."""
+    together_steps: int
+    """Steps on which two or more agents were travelling."""
+    in_band_steps: int
+    """Of those, steps after which every travelling agent's nearest neighbour was in band."""
+    rewards: list[float]
+    """Per agent, the sum of its rewards."""
+    route: list[list[Position]] | None = None
+    """Per agent, its positions from the start to its last step (when recorded)."""
+    meet_step: int | None = None
+    """The first step after which every travelling agent's nearest neighbour was in band."""
+    together_after_meeting: int = 0
+    """Steps with two or more agents travelling, from ``meet_step`` on."""
+    in_band_after_steps: int = 0
+    """Of those, the steps in band (as ``in_band_steps``)."""
+    agent_steps: int = 0
+    """Steps of travelling agents summed over agents, on steps with two or more travelling."""
+    agent_in_band_steps: int = 0
+    """Of those, the agent-steps after which that agent's nearest neighbour was in band."""
+
+    @property
+    def travelling_agent_steps(self) -> int:
+        """Every agent's steps until it arrived or the episode ended, summed."""
+        return sum(self.steps if a is None else a for a in self.arrivals)
+
+    @property
+    def in_band_fraction(self) -> float | None:
+        return self.in_band_steps / self.together_steps if self.together_steps else None
+
+    @property
+    def in_band_after_meeting(self) -> float | None:
+        """Of the steps from the first in-band step on, the fraction in band."""
+        if self.meet_step is None or not self.together_after_meeting:
+            return None
+        return self.in_band_after_steps / self.together_after_meeting
+
+    @property
+    def agent_in_band_fraction(self) -> float | None:
+        """The fraction of agent-steps with the agent's own nearest neighbour in band."""
+        return self.agent_in_band_steps / self.agent_steps if self.agent_steps else None

@@ -20,7 +20,7 @@ from swarm_nf_ros.env.parallel import SwarmParallelEnv
 from swarm_nf_ros.errors import ConfigError
 from swarm_nf_ros.results import RunRecord
 from swarm_nf_ros.seeding import agent_rng, run_seed
-from swarm_nf_ros.train import EpisodeResult, ProgressFn
+from swarm_nf_ros.results import EpisodeResult, ProgressFn
 
 __all__ = ["check_baseline", "evaluate_greedy", "train_baseline_run"]
 

@@ -14,7 +14,7 @@ from collections.abc import Sequence
 from typing import Any, Protocol
 
 from swarm_nf_ros.env.parallel import SwarmParallelEnv
-from swarm_nf_ros.train import EpisodeResult
+from swarm_nf_ros.results import EpisodeResult
 from swarm_nf_ros.world import MOVES, Position
 
 __all__ = ["Learner", "run_env_episode"]
