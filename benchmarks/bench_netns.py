@@ -38,7 +38,8 @@ from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 from swarm_nf_ros.ros import netns
-from swarm_nf_ros.ros.runtime import DISCOVERY_PROFILE, remove_stale_shm
+from swarm_nf_ros.ros.runtime import DISCOVERY_PROFILE
+from swarm_nf_ros.ros.testing import stop_processes
 
 SCENARIO = ["scenario:=paper-b-individual", "overrides:=[world.max_steps=400]", "seed:=0"]
 NODES = ("monitor", "world", "agent_0", "agent_1")
@@ -91,11 +92,7 @@ def _run_once(commands: dict[str, list[str]], env: dict[str, str],
         for p in procs.values():
             p.wait(timeout=60)
     finally:
-        for p in procs.values():
-            if p.poll() is None:
-                p.kill()
-                p.wait()
-        remove_stale_shm()
+        stop_processes(procs)
     return dict(json.loads(out.strip().splitlines()[-1]))
 
 

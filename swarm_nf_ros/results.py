@@ -182,3 +182,35 @@ class EpisodeResult:
     def agent_in_band_fraction(self) -> float | None:
         """The fraction of agent-steps with the agent's own nearest neighbour in band."""
         return self.agent_in_band_steps / self.agent_steps if self.agent_steps else None
+
+
+def run_record(
+    seed: int,
+    episode_steps: list[int],
+    capped: int,
+    episode_in_band: list[float | None],
+    greedy: EpisodeResult,
+    fuzzy: list[FuzzySize],
+    growth: list[list[list[int]]],
+    routes: dict[str, list[Route]],
+    wall_s: float,
+    agent_steps: int,
+) -> RunRecord:
+    """One run's record, the greedy episode's fields taken from ``greedy``."""
+    return RunRecord(
+        seed=seed,
+        episode_steps=episode_steps,
+        capped=capped,
+        episode_in_band=episode_in_band,
+        greedy_steps=greedy.arrivals,
+        greedy_in_band=greedy.in_band_fraction,
+        greedy_meet_step=greedy.meet_step,
+        greedy_in_band_after_meeting=greedy.in_band_after_meeting,
+        greedy_agent_in_band=greedy.agent_in_band_fraction,
+        greedy_route=[list(r) for r in greedy.route] if greedy.route is not None else None,
+        fuzzy=fuzzy,
+        growth=growth,
+        routes=routes,
+        wall_s=wall_s,
+        agent_steps=agent_steps,
+    )

@@ -34,6 +34,7 @@ from swarm_nf_ros.results import (
     Results,
     RunRecord,
     Summary,
+    run_record,
     write_results,
 )
 from swarm_nf_ros.scenarios import get_scenario
@@ -234,17 +235,12 @@ def train_run(
     if out_dir is not None:
         for i, learner in enumerate(learners):
             learner.save(learner_path(out_dir / "learners", run_index, i))
-    record = RunRecord(
+    record = run_record(
         seed=seed,
         episode_steps=steps,
         capped=capped,
         episode_in_band=in_band,
-        greedy_steps=greedy.arrivals,
-        greedy_in_band=greedy.in_band_fraction,
-        greedy_meet_step=greedy.meet_step,
-        greedy_in_band_after_meeting=greedy.in_band_after_meeting,
-        greedy_agent_in_band=greedy.agent_in_band_fraction,
-        greedy_route=[list(r) for r in greedy.route] if greedy.route is not None else None,
+        greedy=greedy,
         fuzzy=[{"mfs": lr.net.mf_counts, "rules": lr.net.n_rules} for lr in learners],
         growth=growth,
         routes=routes,

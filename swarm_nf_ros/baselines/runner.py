@@ -18,7 +18,7 @@ from swarm_nf_ros.config import BaselineConfig, ScenarioConfig
 from swarm_nf_ros.env.episode import run_env_episode
 from swarm_nf_ros.env.parallel import SwarmParallelEnv
 from swarm_nf_ros.errors import ConfigError
-from swarm_nf_ros.results import RunRecord
+from swarm_nf_ros.results import RunRecord, run_record
 from swarm_nf_ros.seeding import agent_rng, run_seed
 from swarm_nf_ros.results import EpisodeResult, ProgressFn
 
@@ -90,17 +90,12 @@ def train_baseline_run(
         if progress is not None:
             progress(ep.steps)
     greedy = evaluate_greedy(env, learners)
-    return RunRecord(
+    return run_record(
         seed=seed,
         episode_steps=steps,
         capped=capped,
         episode_in_band=in_band,
-        greedy_steps=greedy.arrivals,
-        greedy_in_band=greedy.in_band_fraction,
-        greedy_meet_step=greedy.meet_step,
-        greedy_in_band_after_meeting=greedy.in_band_after_meeting,
-        greedy_agent_in_band=greedy.agent_in_band_fraction,
-        greedy_route=[list(r) for r in greedy.route] if greedy.route is not None else None,
+        greedy=greedy,
         fuzzy=[],
         growth=[[] for _ in learners],
         routes=routes,

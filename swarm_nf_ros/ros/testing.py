@@ -15,6 +15,9 @@ import contextlib
 import itertools
 import os
 import random
+import subprocess
+import sys
+import time
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from functools import partial
@@ -26,7 +29,7 @@ from rclpy.parameter import Parameter
 from swarm_nf_ros.errors import SwarmNfError
 from swarm_nf_ros.ros.agent_node import AgentNode
 from swarm_nf_ros.ros.events import EpisodeRecord
-from swarm_nf_ros.ros.runtime import spin_until, use_fast_discovery
+from swarm_nf_ros.ros.runtime import remove_stale_shm, spin_until, use_fast_discovery
 from swarm_nf_ros.ros.system import InProcessRun, run_in_process
 from swarm_nf_ros.ros.world_node import WorldNode
 
@@ -36,7 +39,10 @@ __all__ = [
     "SystemResult",
     "SystemTimeout",
     "next_domain_id",
+    "node_commands",
+    "poll_until",
     "running_system",
+    "stop_processes",
     "swarm_system",
 ]
 
@@ -192,3 +198,41 @@ else:
     def swarm_system() -> Callable[..., contextlib.AbstractContextManager[RunningSystem]]:
         """:func:`running_system` on a domain id of this test's own."""
         return partial(running_system, domain_id=next_domain_id())
+
+
+# --- nodes started as processes of their own, as a user starts them by hand -----------------
+
+
+def poll_until(
+    predicate: Callable[[], bool], timeout_s: float, what: str, interval_s: float = 0.05
+) -> None:
+    """Until ``predicate()`` holds, asking every ``interval_s``: for conditions that no executor
+    of this process can wait on (other processes, the ROS graph that rmw's own threads fill, a
+    socket). :class:`SystemTimeout` after ``timeout_s``, naming ``what`` was awaited."""
+    deadline = time.monotonic() + timeout_s
+    while not predicate():
+        if time.monotonic() >= deadline:
+            raise SystemTimeout(f"{what}: not within {timeout_s:g} s")
+        time.sleep(interval_s)
+
+
+def node_commands(params_file: Path, n_agents: int) -> dict[str, list[str]]:
+    """The command lines of a run's nodes (recorder, world, agents), each reading
+    ``params_file``."""
+    ros = ["--ros-args", "--params-file", str(params_file)]
+    py = [sys.executable, "-m"]
+    return {
+        "recorder": [*py, "swarm_nf_ros.ros.recorder", *ros],
+        "world": [*py, "swarm_nf_ros.ros.world_node", *ros],
+        **{f"agent_{i}": [*py, "swarm_nf_ros.ros.agent_node", "--index", str(i), *ros]
+           for i in range(n_agents)},
+    }
+
+
+def stop_processes(procs: Mapping[str, subprocess.Popen[Any]]) -> None:
+    """Kill what is still running and remove the shared memory the dead left behind."""
+    for p in procs.values():
+        if p.poll() is None:
+            p.kill()
+            p.wait()
+    remove_stale_shm()

@@ -17,6 +17,7 @@ from websockets.sync.client import connect
 
 from swarm_nf_ros.bag.msgdefs import definition_text
 from swarm_nf_ros.bag.reader import BagReader
+from swarm_nf_ros.ros.testing import poll_until
 
 SUBPROTOCOL = "foxglove.sdk.v1"
 
@@ -39,17 +40,22 @@ def _launch(tmp_path, domain_id, port, episodes, *extra):
 
 def _client(port, deadline, rcvbuf=None, max_queue=16):
     """Connect (retrying until the bridge listens); return the connection and its channels."""
-    while True:
+    connected: list[socket.socket] = []
+
+    def listening() -> bool:
         sock = socket.socket()
         if rcvbuf is not None:
             sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, rcvbuf)
         try:
             sock.connect(("127.0.0.1", port))
-            break
         except ConnectionRefusedError:
             sock.close()
-            assert time.monotonic() < deadline, "the bridge never listened"
-            time.sleep(0.05)
+            return False
+        connected.append(sock)
+        return True
+
+    poll_until(listening, max(0.0, deadline - time.monotonic()), "the bridge listening")
+    sock = connected[0]
     ws = connect(f"ws://127.0.0.1:{port}", sock=sock, subprotocols=[SUBPROTOCOL],
                  max_queue=max_queue, legacy=True)
     assert ws.subprotocol == SUBPROTOCOL

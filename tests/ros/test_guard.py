@@ -17,6 +17,7 @@ from swarm_nf_ros.cli import main
 from swarm_nf_ros.ros import convert
 from swarm_nf_ros.ros.events import RunFinished
 from swarm_nf_ros.ros.runtime import make_executor
+from swarm_nf_ros.ros.testing import poll_until
 from swarm_nf_ros.ros.topics import (
     CLOCK,
     EPISODE,
@@ -73,10 +74,9 @@ def _wait_until_seen(domain_id, name, timeout_s=10.0):
     rclpy.init(context=context, domain_id=domain_id)
     try:
         probe = Node("probe", context=context)
-        deadline = time.monotonic() + timeout_s
-        while name not in [n for n, _ in probe.get_node_names_and_namespaces()]:
-            assert time.monotonic() < deadline, f"{name} not seen within {timeout_s} s"
-            time.sleep(0.02)  # discovery runs in rmw's own threads; nothing to spin
+        # discovery runs in rmw's own threads: nothing to spin, so the graph is polled
+        poll_until(lambda: name in [n for n, _ in probe.get_node_names_and_namespaces()],
+                   timeout_s, f"{name} seen", interval_s=0.02)
         probe.destroy_node()
     finally:
         rclpy.try_shutdown(context=context)

@@ -4,7 +4,6 @@ over UDP only, give the same run as one host (and as the headless runner)."""
 import json
 import os
 import subprocess
-import sys
 import time
 
 import numpy as np
@@ -13,7 +12,7 @@ import yaml
 
 from swarm_nf_ros.cli import main
 from swarm_nf_ros.ros import netns
-from swarm_nf_ros.ros.runtime import remove_stale_shm
+from swarm_nf_ros.ros.testing import node_commands, stop_processes
 
 _REASON = netns.unavailable()
 
@@ -43,14 +42,7 @@ def test_nodes_on_separate_hosts_over_udp_run_the_same_episodes_as_one_host(doma
     }
     params_file = tmp_path / "params.yaml"
     params_file.write_text(yaml.safe_dump(params))
-    ros = ["--ros-args", "--params-file", str(params_file)]
-    py = [sys.executable, "-m"]
-    commands = {
-        "recorder": [*py, "swarm_nf_ros.ros.recorder", *ros],
-        "world": [*py, "swarm_nf_ros.ros.world_node", *ros],
-        **{f"agent_{i}": [*py, "swarm_nf_ros.ros.agent_node", "--index", str(i), *ros]
-           for i in range(2)},
-    }
+    commands = node_commands(params_file, 2)
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE="SUBNET",
                FASTRTPS_DEFAULT_PROFILES_FILE=str(netns.UDP_PROFILE))
     procs: dict[str, subprocess.Popen[bytes]] = {}
@@ -65,11 +57,7 @@ def test_nodes_on_separate_hosts_over_udp_run_the_same_episodes_as_one_host(doma
                 p.wait(timeout=max(1.0, deadline - time.monotonic()))
             traffic = {name: host.traffic() for name, host in zip(commands, hosts)}
         finally:
-            for p in procs.values():
-                if p.poll() is None:
-                    p.kill()
-                    p.wait()
-            remove_stale_shm()
+            stop_processes(procs)
     logs = {name: (tmp_path / f"{name}.log").read_text()[-2000:] for name in procs}
     assert {name: p.returncode for name, p in procs.items()} == dict.fromkeys(procs, 0), logs
     # Everything went through the bridge: each host sent and received the run's traffic.

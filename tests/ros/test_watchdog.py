@@ -4,7 +4,6 @@ import contextlib
 import os
 import signal
 import subprocess
-import sys
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -14,7 +13,7 @@ import yaml
 
 from swarm_nf_ros.core.actor_critic import FuzzyActorCritic
 from swarm_nf_ros.errors import ConfigError
-from swarm_nf_ros.ros.runtime import remove_stale_shm
+from swarm_nf_ros.ros.testing import node_commands, poll_until, stop_processes
 from swarm_nf_ros.ros.watchdog import WorldWatchdog, check_world_timeout
 
 
@@ -60,18 +59,7 @@ def _nodes(commands: dict[str, list[str]], env: dict[str, str], logs: Path
                 procs[name] = subprocess.Popen(cmd, env=env, stdout=log, stderr=subprocess.STDOUT)
         yield procs
     finally:
-        for p in procs.values():
-            if p.poll() is None:
-                p.kill()
-                p.wait()
-        remove_stale_shm()
-
-
-def _wait_for(predicate, timeout_s: float, what: str) -> None:
-    deadline = time.monotonic() + timeout_s
-    while not predicate():
-        assert time.monotonic() < deadline, f"{what}: not within {timeout_s:g} s"
-        time.sleep(0.05)
+        stop_processes(procs)
 
 
 def test_agents_and_recorder_of_a_killed_world_save_and_exit_by_themselves(domain_id, tmp_path):
@@ -89,18 +77,11 @@ def test_agents_and_recorder_of_a_killed_world_save_and_exit_by_themselves(domai
     }
     params_file = tmp_path / "params.yaml"
     params_file.write_text(yaml.safe_dump(params))
-    ros = ["--ros-args", "--params-file", str(params_file)]
-    py = [sys.executable, "-m"]
-    commands = {
-        "recorder": [*py, "swarm_nf_ros.ros.recorder", *ros],
-        "world": [*py, "swarm_nf_ros.ros.world_node", *ros],
-        **{f"agent_{i}": [*py, "swarm_nf_ros.ros.agent_node", "--index", str(i), *ros]
-           for i in range(2)},
-    }
+    commands = node_commands(params_file, 2)
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     with _nodes(commands, env, tmp_path) as procs:
         # Every agent has ended an episode (and saved it): the run is well under way.
-        _wait_for(lambda: all(p.is_file() for p in ckpt), 90, "both agents' first episode")
+        poll_until(lambda: all(p.is_file() for p in ckpt), 90, "both agents' first episode")
         procs["world"].send_signal(signal.SIGKILL)
         killed_at, killed_wall = time.monotonic(), time.time()
         ended: dict[str, float] = {}
