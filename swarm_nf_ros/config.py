@@ -136,6 +136,11 @@ class LearnerConfig:
     (swarm_nf_ros.core.observation)."""
     neighbour_clip: float = 3.0
     """Half-width of the neighbour offset's range; farther neighbours are seen at the edge."""
+    neighbour_sigma: float | None = None
+    """Width of the membership functions on the neighbour offset's two dimensions; None: sigma.
+    A wider one makes few functions there (Eq. 3 spaces them by sigma sqrt(-2 ln F)), so the
+    rules, the product over dimensions, grow by a small factor instead of hundreds. See
+    docs/departures.md."""
     epsilon: float = 0.0
     """Exploration floor: the direction is drawn from (1 - epsilon) P_j + epsilon / m, P_j of
     Eq. 6, so no direction's probability falls below epsilon / m however the preferences go.
@@ -185,6 +190,11 @@ class LearnerConfig:
             math.isfinite(self.neighbour_clip) and self.neighbour_clip > 0, "neighbour_clip",
             "must be a finite number > 0", self.neighbour_clip,
         )
+        if self.neighbour_sigma is not None:
+            _require(
+                math.isfinite(self.neighbour_sigma) and self.neighbour_sigma > 0,
+                "neighbour_sigma", "must be a finite number > 0 or null", self.neighbour_sigma,
+            )
         _require(
             math.isfinite(self.epsilon) and 0.0 <= self.epsilon < 1.0, "epsilon",
             "must be a number in [0, 1)", self.epsilon,
@@ -205,6 +215,13 @@ class LearnerConfig:
             self.actions in get_args(ActionMode), "actions",
             f"must be one of {list(get_args(ActionMode))}", self.actions,
         )
+
+    def input_sigmas(self, n_inputs: int) -> tuple[float, ...]:
+        """The membership functions' width in each of ``n_inputs`` input dimensions: sigma,
+        and ``neighbour_sigma`` on the neighbour offset's dimensions when it is set."""
+        if self.inputs == "position+neighbour" and self.neighbour_sigma is not None:
+            return tuple(self.sigma if d < 2 else self.neighbour_sigma for d in range(n_inputs))
+        return (self.sigma,) * n_inputs
 
 
 @dataclass(frozen=True)

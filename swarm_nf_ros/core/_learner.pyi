@@ -22,8 +22,11 @@ class FuzzyNet:
     threshold: float
     radius: float
     def __init__(
-        self, n_inputs: int, sigma: float, threshold: float, radius: float | None = None
+        self, n_inputs: int, sigma: float, threshold: float, radius: float | None = None,
+        sigmas: Sequence[float] | None = None,
     ) -> None: ...
+    @property
+    def sigmas(self) -> list[float]: ...
     @property
     def mf_counts(self) -> list[int]: ...
     @property

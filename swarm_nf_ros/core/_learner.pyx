@@ -137,13 +137,17 @@ cdef class FuzzyNet:
 
     Rules are the Cartesian product of the per-dimension functions (K = prod_i L_i); rule k's
     fitness is the product of its memberships (Eq. 2). Only the functions within ``radius`` of
-    the input in each dimension are evaluated (see ``swarm_nf_ros.core.fuzzy``)."""
+    the input in each dimension are evaluated (see ``swarm_nf_ros.core.fuzzy``). Every dimension
+    has width ``sigma`` unless ``sigmas`` gives one per dimension (its window radius then follows
+    each width)."""
 
     cdef readonly int n_inputs
     cdef readonly double sigma
     cdef readonly double threshold
     cdef readonly double radius
-    cdef double _two_sigma_sq
+    cdef double _two_sigma_sq[MAX_INPUTS]
+    cdef double _radius[MAX_INPUTS]
+    cdef double _sigmas[MAX_INPUTS]
     cdef Py_ssize_t _count[MAX_INPUTS]
     cdef Py_ssize_t _mf_cap
     cdef double[:, ::1] _centres
@@ -162,14 +166,21 @@ cdef class FuzzyNet:
     cdef Py_ssize_t _win_n[MAX_INPUTS]
     cdef Window _scratch
 
-    def __cinit__(self, int n_inputs, double sigma, double threshold, radius=None):
+    def __cinit__(self, int n_inputs, double sigma, double threshold, radius=None, sigmas=None):
         if n_inputs < 1 or n_inputs > MAX_INPUTS:
             raise ValueError(f"n_inputs must be in 1..{MAX_INPUTS}, got {n_inputs}")
+        widths = [sigma] * n_inputs if sigmas is None else [float(s) for s in sigmas]
+        if len(widths) != n_inputs or not all(s > 0 for s in widths):
+            raise ValueError(f"sigmas must be {n_inputs} widths > 0, got {sigmas!r}")
         self.n_inputs = n_inputs
         self.sigma = sigma
         self.threshold = threshold
         self.radius = window_radius(sigma) if radius is None else radius
-        self._two_sigma_sq = 2.0 * sigma * sigma
+        cdef int d
+        for d in range(n_inputs):
+            self._sigmas[d] = widths[d]
+            self._two_sigma_sq[d] = 2.0 * widths[d] * widths[d]
+            self._radius[d] = window_radius(widths[d]) if radius is None else radius
         self._mf_cap = 16
         self._centres = np.empty((n_inputs, self._mf_cap))
         self._sorted = np.empty((n_inputs, self._mf_cap))
@@ -178,7 +189,6 @@ cdef class FuzzyNet:
         self._win_b = np.empty((n_inputs, self._mf_cap))
         self._n_rules = 0
         self._rule_mfs = np.empty((64, n_inputs), dtype=np.intp)
-        cdef int d
         for d in range(MAX_INPUTS):
             self._count[d] = 0
             self._win_n[d] = 0
@@ -195,6 +205,11 @@ cdef class FuzzyNet:
     def mf_counts(self):
         """L_i for each dimension."""
         return [self._count[d] for d in range(self.n_inputs)]
+
+    @property
+    def sigmas(self):
+        """The width of each dimension's membership functions."""
+        return [self._sigmas[d] for d in range(self.n_inputs)]
 
     @property
     def n_rules(self):
@@ -217,7 +232,7 @@ cdef class FuzzyNet:
         if not 0 <= dim < self.n_inputs or not 0 <= mf < self._count[dim]:
             raise IndexError(f"no membership function {mf} in dimension {dim}")
         cdef double d = x - self._centres[dim, mf]
-        return exp(-d * d / self._two_sigma_sq)
+        return exp(-d * d / self._two_sigma_sq[dim])
 
     def grow(self, x):
         """Eq. 3: add a function centred on x_i wherever max_s B_i^s(x_i) < F.
@@ -334,13 +349,13 @@ cdef class FuzzyNet:
         return the largest of those memberships (0 for an empty window)."""
         cdef Py_ssize_t count = self._count[dim]
         cdef const double* centres = &self._sorted[dim, 0]
-        cdef Py_ssize_t lo = _bisect_left(centres, count, xi - self.radius)
-        cdef Py_ssize_t hi = _bisect_right(centres, lo, count, xi + self.radius)
+        cdef Py_ssize_t lo = _bisect_left(centres, count, xi - self._radius[dim])
+        cdef Py_ssize_t hi = _bisect_right(centres, lo, count, xi + self._radius[dim])
         cdef Py_ssize_t j, c = 0
-        cdef double d, b, best = 0.0
+        cdef double d, b, best = 0.0, two_sigma_sq = self._two_sigma_sq[dim]
         for j in range(lo, hi):
             d = xi - centres[j]
-            b = exp(-d * d / self._two_sigma_sq)  # Eq. 1
+            b = exp(-d * d / two_sigma_sq)  # Eq. 1
             self._win_ids[dim, c] = self._sorted_ids[dim, j]
             self._win_b[dim, c] = b
             c += 1
@@ -480,7 +495,8 @@ cdef class ActorCritic:
     def __init__(self, config, int n_inputs, rng, radius=None):
         if config.n_actions != N_ACTIONS:
             raise ValueError(f"n_actions must be {N_ACTIONS}, got {config.n_actions}")
-        self.net = FuzzyNet(n_inputs, config.sigma, config.threshold, radius)
+        self.net = FuzzyNet(n_inputs, config.sigma, config.threshold, radius,
+                            config.input_sigmas(n_inputs))
         self.learning = True
         self._v_init = config.v_init
         self._w_init = config.w_init

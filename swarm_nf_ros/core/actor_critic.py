@@ -50,7 +50,9 @@ __all__ = ["FORMAT", "VERSION", "FuzzyActorCritic"]
 
 FORMAT = "swarm_nf_ros.learner"
 VERSION = 1
-_STRUCTURAL = ("sigma", "threshold", "n_actions", "actions", "inputs", "neighbour_clip")
+_STRUCTURAL = (
+    "sigma", "threshold", "n_actions", "actions", "inputs", "neighbour_clip", "neighbour_sigma"
+)
 _BIT_GENERATORS = {
     name: getattr(np.random, name) for name in ("PCG64", "PCG64DXSM", "MT19937", "Philox", "SFC64")
 }

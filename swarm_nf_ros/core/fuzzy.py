@@ -54,6 +54,7 @@ def dense_activation(net: FuzzyNet, x: Sequence[float]) -> npt.NDArray[np.float6
     phi = np.ones(net.n_rules)
     for dim, centres in enumerate(net.centres):
         c = np.asarray(centres, dtype=np.float64)
-        b = np.exp(-((float(x[dim]) - c) ** 2) / (2.0 * net.sigma * net.sigma))  # Eq. 1
+        sigma = net.sigmas[dim]
+        b = np.exp(-((float(x[dim]) - c) ** 2) / (2.0 * sigma * sigma))  # Eq. 1
         phi *= b[mfs[:, dim]]  # Eq. 2
     return phi

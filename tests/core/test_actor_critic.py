@@ -174,6 +174,8 @@ def test_load_with_new_hyperparameters_but_same_structure(tmp_path):
         FuzzyActorCritic.load(path, LearnerConfig(sigma=0.5))
     with pytest.raises(CheckpointError, match="saved with inputs='position'"):
         FuzzyActorCritic.load(path, LearnerConfig(inputs="position+neighbour"))
+    with pytest.raises(CheckpointError, match="saved with neighbour_sigma=None"):
+        FuzzyActorCritic.load(path, LearnerConfig(neighbour_sigma=1.5))
 
 
 def test_load_bad_files(tmp_path):

@@ -106,3 +106,36 @@ def test_evaluating_an_uncovered_input_does_not_stop_it_growing_later():
     assert net.n_rules == 1
     assert net.grow(far) == 3  # Eq. 3 still applies to it
     assert net.activation(far).rules != ()
+
+
+def test_each_dimension_can_have_its_own_width():
+    net = FuzzyNet(2, sigma=0.5, threshold=0.4, sigmas=[0.5, 2.0])
+    assert net.sigmas == [0.5, 2.0]
+    net.grow([1.0, 0.0])
+    assert net.membership(1, 0, 1.0) == pytest.approx(math.exp(-1.0 / 8.0), abs=1e-15)  # Eq. 1
+    # Eq. 3 spaces centres by sigma sqrt(-2 ln F): 0.68 in x, 2.7 in y.
+    assert net.grow([1.6, 2.0]) == 0  # x: B = exp(-0.72) = 0.49 >= 0.4; y: 0.61
+    assert net.grow([1.8, 2.8]) == 3  # x (B 0.28) and y (B 0.38) grow: 2 x 2 rules, 3 new
+    assert net.mf_counts == [2, 2] and net.n_rules == 4
+    with pytest.raises(ValueError, match="sigmas must be 2 widths > 0"):
+        FuzzyNet(2, sigma=0.5, threshold=0.4, sigmas=[0.5])
+
+
+def test_a_wide_neighbour_offset_makes_few_functions_and_the_window_stays_exact():
+    cfg = LearnerConfig(sigma=0.5, inputs="position+neighbour", neighbour_sigma=1.5)
+    assert cfg.input_sigmas(4) == (0.5, 0.5, 1.5, 1.5)
+    assert LearnerConfig(sigma=0.5, neighbour_sigma=1.5).input_sigmas(2) == (0.5, 0.5)
+    learner = FuzzyActorCritic(cfg, 4, np.random.default_rng(0))
+    rng = np.random.default_rng(5)
+    points = np.column_stack([rng.uniform(0, 10, (300, 2)), rng.uniform(-3, 3, (300, 2))])
+    for x in points:
+        learner.reset(x)
+    counts = learner.net.mf_counts
+    assert counts[2] <= 4 and counts[3] <= 4 and counts[0] >= 10, counts
+    learner.set_weights(v=rng.uniform(-100, 100, learner.net.n_rules),
+                        w=rng.uniform(-50, 50, (learner.net.n_rules, 4)))
+    for x in points[:50]:
+        dense_v, dense_a = learner.dense_value_and_actions(x)
+        assert abs(learner.value(x) - dense_v) <= 1e-12 * max(1.0, abs(dense_v))
+        for a, d in zip(learner.action_values(x), dense_a):
+            assert abs(a - d) <= 1e-12 * max(1.0, abs(d))

@@ -33,3 +33,5 @@ def test_config_validates_the_inputs():
         LearnerConfig(inputs="everything")  # type: ignore[arg-type]
     with pytest.raises(ConfigError, match="neighbour_clip"):
         LearnerConfig(inputs="position+neighbour", neighbour_clip=0.0)
+    with pytest.raises(ConfigError, match="neighbour_sigma: must be a finite number > 0 or null"):
+        LearnerConfig(inputs="position+neighbour", neighbour_sigma=0.0)
