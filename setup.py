@@ -61,8 +61,11 @@ setup(
         "pettingzoo>=1.24", "gymnasium>=1.0",
         # The bag's chunk compressions (zstd, the default, and lz4), used by the writer itself.
         "zstandard>=0.22", "lz4>=4",
-        # `swarm-nf run --foxglove`: the Foxglove WebSocket protocol (the bridge node).
-        "foxglove-sdk>=0.30",
+        # `swarm-nf run --foxglove`: the Foxglove WebSocket protocol (the bridge node). Pinned:
+        # the bridge subclasses its server and uses its internals for an outbox per client, to
+        # count what it drops for a slow one (foxglove-sdk has no per-client send and no drop
+        # count). It is built on websockets' legacy server (deprecated since 14.0; works in 17).
+        "foxglove-websocket==0.1.4", "websockets>=13,<18",
     ],
     extras_require={
         "ros": ["ros-jazzy-rclpy[fastrtps]", "ros-jazzy-common-interfaces"],

@@ -1,12 +1,14 @@
 """``swarm-nf run --foxglove``: a WebSocket client sees the run's topics, as recorded; a client
-that never reads does not stall the run."""
+that never reads does not stall the run, and the bridge counts exactly what it dropped for it."""
 
 import json
 import os
+import re
 import socket
 import struct
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -19,7 +21,7 @@ from swarm_nf_ros.bag.msgdefs import definition_text
 from swarm_nf_ros.bag.reader import BagReader
 from swarm_nf_ros.ros.testing import poll_until
 
-SUBPROTOCOL = "foxglove.sdk.v1"
+SUBPROTOCOL = "foxglove.websocket.v1"  # what ROS's foxglove_bridge serves
 
 
 def _free_port() -> int:
@@ -152,7 +154,10 @@ def test_a_client_that_never_reads_does_not_stall_the_run(tmp_path, domain_id):
     assert report["exit"]["foxglove_bridge"] == 0
     log = (out / "logs" / "foxglove_bridge.log").read_text()
     summary = next(line for line in log.splitlines() if "served 1 client(s)" in line)
-    assert summary.endswith("clients whose outbox overflowed (their oldest dropped): 1"), summary
+    dropped = re.search(r"; dropped for slow clients: (\d+) \(client 1 at 127\.0\.0\.1:\d+: "
+                        r"(\d+); by topic: ", summary)
+    assert dropped is not None, summary
+    assert int(dropped[1]) == int(dropped[2]) > 0, summary
     ws.close()
 
 
@@ -195,15 +200,102 @@ def test_the_bridge_node_refuses_bad_parameters_and_subscribes_only_for_clients(
         topics = lambda: {t for t, _ in bridge.get_subscriber_names_and_types_by_node(  # noqa: E731
             "foxglove_bridge", "/")}
         assert topics() == {"/swarm/episode"}  # no client: nothing but the events
-        ws, channels = _client(bridge.server.port, time.monotonic() + 20)
+        ws, channels = _client(bridge.port, time.monotonic() + 20)
         _subscribe(ws, channels, ["/swarm/poses"])
         assert spin_until(executor, lambda: "/swarm/poses" in topics(), 10)
         ws.close()
         assert spin_until(executor, lambda: topics() == {"/swarm/episode"}, 10)
         bridge.on_shutdown()
-        assert bridge.done.done() and "served 1 client(s)" in bridge.summary()
+        assert bridge.done.done()
+        assert "served 1 client(s)" in bridge.summary()
+        assert "; dropped for slow clients: 0;" not in bridge.summary()  # nothing forwarded
+        assert bridge.summary().endswith("lost to the bridge: 0; dropped for slow clients: 0")
         executor.remove_node(bridge)
         bridge.destroy_node()
         executor.shutdown()
     finally:
+        rclpy.try_shutdown(context=context)
+
+
+class _Reader:
+    """Reads a connection's MessageData in a thread of its own until the connection closes."""
+
+    def __init__(self, ws):
+        self.ws = ws
+        self.indices: list[int] = []
+        self.error: BaseException | None = None
+        self.thread = threading.Thread(target=self._run, daemon=True)
+        self.thread.start()
+
+    def _run(self):
+        try:
+            while True:
+                data = self.ws.recv()
+                if isinstance(data, bytes) and data[0] == 0x01:
+                    self.indices.append(struct.unpack_from("<I", data, 13)[0])
+        except ConnectionClosed:
+            pass
+        except BaseException as exc:  # noqa: BLE001 - reported by the test
+            self.error = exc
+
+
+def test_the_bridge_counts_exactly_what_it_drops_for_a_client_that_does_not_read(domain_id):
+    """Client A subscribes and does not read while the bridge forwards N messages (until A's
+    socket buffers are full and its outbox has overflowed); client B reads all along. Then A
+    reads until the bridge closes: A got N minus what the bridge says it dropped for A, the
+    first ones and the newest, and B got all N."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.parameter import Parameter
+
+    from swarm_nf_ros.ros.foxglove_bridge import FoxgloveBridge
+
+    backlog, size, most = 8, 16384, 3000  # the kernel may buffer MiBs for A before it stalls
+    context = Context()
+    rclpy.init(context=context, domain_id=domain_id)
+    bridge = None
+    try:
+        bridge = FoxgloveBridge(context=context, parameter_overrides=[
+            Parameter("port", value=0), Parameter("backlog", value=backlog)])
+        deadline = time.monotonic() + 120
+        stalled, channels = _client(bridge.port, deadline, rcvbuf=4096, max_queue=1)
+        _subscribe(stalled, channels, ["/swarm/poses"])
+        reading, _ = _client(bridge.port, deadline)
+        _subscribe(reading, channels, ["/swarm/poses"])
+        poll_until(lambda: bridge.subscribers("/swarm/poses") == 2, 30, "both clients subscribed")
+        b_reader = _Reader(reading)
+        n = 0
+        while bridge.client_counts()[0].total_dropped < backlog:
+            assert n < most, bridge.client_counts()
+            # In batches B's outbox holds, each sent before the next: B never overflows.
+            for i in range(n, n + backlog // 2):
+                bridge.forward("/swarm/poses", struct.pack("<I", i) + bytes(size - 4))
+            n += backlog // 2
+            assert bridge.wait_queued(30)
+            poll_until(lambda: bridge.outbox_idle(2), 30, "client B's outbox empty", 0.002)
+        a, b = bridge.client_counts()
+        assert bridge.forwarded == {"/swarm/poses": n}
+        assert a.total_dropped > 0 and b.total_dropped == 0, (a, b)
+        a_reader = _Reader(stalled)  # A reads at last
+        poll_until(bridge.outbox_idle, 60, "every outbox empty")
+        bridge.on_shutdown()  # closes both connections after what was sent
+        for reader in (a_reader, b_reader):
+            reader.thread.join(timeout=30)
+            assert not reader.thread.is_alive() and reader.error is None, reader.error
+        a, b = bridge.client_counts()
+        assert a.dropped == {"/swarm/poses": a.total_dropped} and a.unsent == 0, a
+        assert len(a_reader.indices) + a.total_dropped == n, (len(a_reader.indices), a)
+        assert a.sent == len(a_reader.indices)
+        # The oldest went: A got its first messages before it stalled, then the newest (its
+        # full outbox when the forwarding stopped).
+        assert a_reader.indices == sorted(set(a_reader.indices)) and a_reader.indices[0] == 0
+        assert a_reader.indices[-backlog:] == list(range(n - backlog, n)), a_reader.indices
+        assert b_reader.indices == list(range(n)) and b.sent == n and b.unsent == 0, b
+        summary = bridge.summary()
+        assert (f"dropped for slow clients: {a.total_dropped} (client 1 at {a.address}: "
+                f"{a.total_dropped}; client 2 at {b.address}: 0; by topic: /swarm/poses: "
+                f"{a.total_dropped})") in summary, summary
+    finally:
+        if bridge is not None:
+            bridge.destroy_node()
         rclpy.try_shutdown(context=context)
