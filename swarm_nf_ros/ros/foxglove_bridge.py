@@ -339,7 +339,10 @@ class _ServerThread:
         started.set_result(server)
 
     def offer(self, chan_id: ChannelId, payload: bytes) -> None:
-        """From any thread: queue the message for the subscribed clients."""
+        """From any thread: queue the message for the subscribed clients (nothing once
+        stopped)."""
+        if self._stopped:
+            return
         self.loop.call_soon_threadsafe(self.server.offer, chan_id, time.time_ns(), payload)
 
     def wait_queued(self, timeout_s: float) -> bool:
@@ -476,7 +479,7 @@ class FoxgloveBridge(Node):
         dropped = sum(c.total_dropped for c in clients)
         by_topic: dict[str, int] = {}
         for c in clients:
-            for t, n in c.dropped.items():
+            for t, n in dict(c.dropped).items():  # a copy: the loop may still be running
                 by_topic[t] = by_topic.get(t, 0) + n
         per_client = "; ".join(f"client {c.number} at {c.address}: {c.total_dropped}"
                                for c in clients)
