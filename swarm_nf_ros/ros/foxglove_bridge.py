@@ -81,7 +81,8 @@ with warnings.catch_warnings():
         FoxgloveServerListener,
         MessageDataHeader,
     )
-    from foxglove_websocket.types import BinaryOpcode, ChannelId
+    from foxglove_websocket.server.client_state import ClientState
+    from foxglove_websocket.types import BinaryOpcode, ChannelId, SubscriptionId
 
 __all__ = ["ClientCounts", "FoxgloveBridge", "main"]
 
@@ -148,13 +149,15 @@ class _Outbox:
         self.connection = connection
         self.counts = counts
         self.capacity = capacity
-        self.queue: deque[tuple[str, int, bytes]] = deque()
+        self.queue: deque[tuple[str, SubscriptionId, bytes]] = deque()
         """(topic, the client's subscription id, the MessageData frame)"""
+        self.state: ClientState | None = None
+        """The server's record of the client (its subscriptions), once a message came."""
         self.ready = asyncio.Event()
         self.in_flight = False
         self.task: asyncio.Task[None] | None = None
 
-    def put(self, topic: str, subscription: int, frame: bytes) -> None:
+    def put(self, topic: str, subscription: SubscriptionId, frame: bytes) -> None:
         if len(self.queue) >= self.capacity:
             oldest, _, _ = self.queue.popleft()
             self.counts.dropped[oldest] = self.counts.dropped.get(oldest, 0) + 1
@@ -195,6 +198,7 @@ class _Server(FoxgloveServer):
             sub_id = client.subscriptions_by_channel.get(chan_id)
             box = self.outboxes.get(client.connection)
             if sub_id is not None and box is not None:
+                box.state = client
                 frame = MessageDataHeader.pack(BinaryOpcode.MESSAGE_DATA, sub_id, timestamp)
                 box.put(topic, sub_id, frame + payload)
 
@@ -221,7 +225,9 @@ class _Server(FoxgloveServer):
             while not box.queue:
                 box.ready.clear()
                 await box.ready.wait()
-            _topic, _sub_id, frame = box.queue.popleft()
+            _topic, sub_id, frame = box.queue.popleft()
+            if box.state is not None and sub_id not in box.state.subscriptions:
+                continue  # unsubscribed since: a client must not get it
             box.in_flight = True
             try:
                 await box.connection.send(frame)
@@ -240,11 +246,12 @@ class _Server(FoxgloveServer):
         self.closing = True
         loop = asyncio.get_running_loop()
         end = loop.time() + DRAIN_S
-        while not all(b.idle() for b in self.outboxes.values()) and loop.time() < end:
-            self._progress.clear()
+        while loop.time() < end:
+            self._progress.clear()  # before the test, so that no progress goes unseen
+            if all(b.idle() for b in self.outboxes.values()):
+                break
             try:
-                await asyncio.wait_for(self._progress.wait(),
-                                       min(_IDLE_S, max(0.0, end - loop.time())))
+                await asyncio.wait_for(self._progress.wait(), min(_IDLE_S, end - loop.time()))
             except TimeoutError:
                 break
         for box in list(self.outboxes.values()):
