@@ -93,10 +93,12 @@ _II_SWARM_OPEN = RewardConfig(
 )
 """Table II's rewards with the discrete presets' swarm rule: Eq. 15's +r_swarm in band,
 r_a-swarm out of it, only on a step into a unit square not visited in the trial
-(``swarm_rule: new_cell``), at +-0.5 (departure 17; the screen in docs/section32.md)."""
-_II_SWARM_MAZE = replace(_II_SWARM_OPEN, r_swarm=0.3, r_a_swarm=-0.3)
-"""As in the open square at +-0.3: from +-0.5 up the pair learns to collect new squares in the
-maze's first rooms instead of the goal (departure 17)."""
+(``swarm_rule: new_cell``), at +-0.5 (departure 17; the screen in docs/section32.md), in the
+open square and, with the partner's offset as input, in the maze."""
+TABLE_II_NEIGHBOUR = replace(TABLE_II, inputs="position+neighbour", neighbour_sigma=1.5)
+"""The maze's swarm learner: Table II's with the offset to the partner as two more inputs, their
+membership functions 1.5 wide (departure 22). With the position alone, no swarm term kept the
+pair in formation through the maze without trapping runs (departure 17)."""
 
 
 def _build() -> dict[str, ScenarioConfig]:
@@ -190,12 +192,12 @@ def _build() -> dict[str, ScenarioConfig]:
         ScenarioConfig(
             name="paper-II-swarm",
             description=(
-                "Simulation II (ii): the maze, swarm rewards +-0.3 on steps into"
-                " new unit squares (swarm_rule: new_cell)."
+                "Simulation II (ii): the maze, swarm rewards +-0.5 on steps into new unit"
+                " squares (swarm_rule: new_cell); each agent also sees its partner's offset."
             ),
-            learner=TABLE_II,
+            learner=TABLE_II_NEIGHBOUR,
             world=_MAZE,
-            rewards=_II_SWARM_MAZE,
+            rewards=_II_SWARM_OPEN,
         ),
     ]
     return {s.name: s for s in presets}

@@ -48,9 +48,13 @@ CASES = (
     Case("paper-a", "paper-a", 300),
     Case("paper-b-swarm", "paper-b-swarm", 300, ("world.max_steps=2000",)),
     Case("paper-I-individual", "paper-I-individual", 100, _CONTINUOUS_BEFORE),
-    Case("paper-II-swarm", "paper-II-swarm", 100, _CONTINUOUS_BEFORE + _SWARM_BEFORE),
-    # The Section 3.2 presets as they are now, and the progress rule.
-    Case("paper-II-swarm-new-cell", "paper-II-swarm", 40),
+    Case("paper-II-swarm", "paper-II-swarm", 100,
+         (*_CONTINUOUS_BEFORE, *_SWARM_BEFORE, "learner.inputs=position")),
+    # The Section 3.2 presets (paper-II-swarm as it was with the position alone, and as it is
+    # now), and the progress rule.
+    Case("paper-II-swarm-new-cell", "paper-II-swarm", 40,
+         ("learner.inputs=position", "rewards.r_swarm=0.3", "rewards.r_a_swarm=-0.3")),
+    Case("paper-II-swarm-neighbour", "paper-II-swarm", 20, seed=7),
     Case("progress-rule", "paper-I-swarm", 40, ("rewards.swarm_rule=progress",), seed=6),
     # The variants the presets do not use, each on a short run.
     Case("neighbour-inputs", "paper-b-swarm", 20,

@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from swarm_nf_ros.core.observation import observe
 from swarm_nf_ros.env import parallel_env
 from swarm_nf_ros.env.episode import run_env_episode
 from swarm_nf_ros.scenarios import resolve
@@ -53,7 +54,11 @@ def test_each_step_through_the_env_is_the_worlds_step(name):
     steps = 0
     while world.agents:
         assert env.agents == world.agents
-        assert {a: tuple(o) for a, o in obs.items()} == {a: pos[a] for a in obs}
+        every = [pos[a] for a in world.agents]
+        learner = scenario.learner
+        assert {a: tuple(o) for a, o in obs.items()} == {
+            a: observe(learner.inputs, learner.neighbour_clip, every, k)
+            for k, a in enumerate(world.agents)}
         if scenario.world.space == "grid":
             moves = {a: int(rng.integers(4)) for a in world.agents}
             env_moves = moves

@@ -58,9 +58,11 @@ def test_grid_spaces_are_the_arena_cells_and_five_moves():
 
 
 def test_continuous_spaces_are_the_square_and_a_direction():
-    env = parallel_env("paper-II-swarm")
+    env = parallel_env("paper-II-individual")
     box = env.observation_space("agent_1")
     assert box.low.tolist() == [0.0, 0.0] and box.high.tolist() == [36.0, 36.0]
+    box = parallel_env("paper-II-swarm").observation_space("agent_1")  # and the partner's offset
+    assert box.low.tolist() == [0.0, 0.0, -3.0, -3.0] and box.high.tolist() == [36, 36, 3, 3]
     act = env.action_space("agent_0")
     assert isinstance(act, spaces.Box) and act.shape == (2,)
     assert act.low.tolist() == [-1.0, -1.0] and act.high.tolist() == [1.0, 1.0]
