@@ -88,6 +88,12 @@ def main() -> int:
     arrow(ax, (50, 34.4), (31.6, 40.0), "/recorder/progress", color="#6a1b9a", at=0.25,
           dy=0.8, ha="left", rad=-0.2)
 
+    box(ax, 36.5, 44.7, 27, 4.6, "", color=RECORDER)
+    ax.text(50, 48.6, "foxglove_bridge  (with --foxglove)", ha="center", va="top", fontsize=8.5,
+            fontweight="bold")
+    ax.text(50, 46.6, "the topics a client wants; an outbox per client -> ws://127.0.0.1:8765",
+            ha="center", va="top", fontsize=6.5)
+
     ax.text(50, 22.2, "swarm-nf run (ros/launch.py) starts every node with one --params-file, "
             "follows /swarm/episode, writes out/run-*/run.json", fontsize=8.5, ha="center",
             style="italic", color="#555555")
