@@ -6,7 +6,9 @@
   no other agent sees (clip, clip): nobody near. This is the "local observation" the paper's
   conclusion names as future work; the swarm band (Eq. 13-15) is a function of this offset
   whenever both components are within the clip, so the swarm reward becomes a function of the
-  agent's own input instead of a moving part of its world.
+  agent's own input instead of a moving part of its world. paper-II-swarm uses it, its two
+  offset dimensions with membership functions of their own width (``neighbour_sigma``;
+  docs/departures.md, departure 22).
 
 Every agent uses the poses of all agents as published (an arrived agent stays at its goal), so
 the headless runner and the ROS agent nodes compute the same inputs from the same numbers.
