@@ -248,8 +248,10 @@ def _report_file(opts: LaunchOptions, node: str) -> str:
 
 def _recorder_params(opts: LaunchOptions) -> dict[str, Any]:
     assert opts.bag_root is not None
+    # The recorder's progress counts the agents' diagnostics with their period.
+    every = {k: v for k, v in opts.agent_params.items() if k == "diagnostics_every"}
     return {"bag_root": str(opts.bag_root.resolve()), "bag_name": opts.bag_name,
-            **opts.recorder_params}
+            **every, **opts.recorder_params}
 
 
 def _write_params_file(opts: LaunchOptions, path: Path) -> None:

@@ -318,7 +318,8 @@ class Lockstep:
         return out
 
     def on_progress(self, now: float, recorded_ns: int) -> list[Output]:
-        """The recorder has written everything up to the /clock stamped ``recorded_ns``."""
+        """The recorder has written everything up to the stamp ``recorded_ns`` (on the topics
+        swarm_nf_ros.ros.recorder_progress counts)."""
         out: list[Output] = []
         self._recorded_t = recorded_ns // self._period
         self._recorded_at = now

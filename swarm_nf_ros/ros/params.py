@@ -96,6 +96,8 @@ _RECORDER_PARAMS: dict[str, tuple[Any, str]] = {
                        "shares an executor with the lockstep nodes)"),
     "bag_compression": (COMPRESSIONS[0], f"chunk compression: {', '.join(COMPRESSIONS)}"),
     "world_timeout": (10.0, _WORLD_TIMEOUT),
+    "diagnostics_every": (1, "the agents' diagnostics_every: the progress counts an agent's "
+                          "diagnostics as written up to this many steps - 1 past the newest"),
 }
 
 
@@ -131,6 +133,9 @@ class RecorderSettings:
     guard: GuardSettings = GuardSettings()
     world_timeout: float = 10.0
     """Seconds without a message from the world before the recorder closes its bag and ends."""
+    step_period_ns: int = 100_000_000
+    diagnostics_every: int = 1
+    """What the agents were given (swarm_nf_ros.ros.recorder_progress)."""
 
 
 @dataclass(frozen=True)
@@ -226,6 +231,7 @@ def read_world_settings(node: Node) -> WorldSettings:
 
 def read_recorder_settings(node: Node) -> RecorderSettings:
     values = _declare(node, {**_SCENARIO_PARAMS, **_GUARD_PARAMS, **_RECORDER_PARAMS})
+    _positive("step_period", values["step_period"])
     compression = values["bag_compression"]
     if compression not in COMPRESSIONS:
         raise ConfigError(f"parameter bag_compression: must be one of {', '.join(COMPRESSIONS)}, "
@@ -239,6 +245,8 @@ def read_recorder_settings(node: Node) -> RecorderSettings:
         guard=_guard(values),
         bag_compression=compression,
         world_timeout=check_world_timeout(values["world_timeout"]),
+        step_period_ns=round(values["step_period"] * 1e9),
+        diagnostics_every=_at_least_one("diagnostics_every", values["diagnostics_every"]),
     )
 
 

@@ -11,10 +11,18 @@ executor callback per message, and in one process the recorder shares its execut
 lockstep nodes. Signals do not interrupt a batch: the node scripts stop on a flag, between
 callbacks (swarm_nf_ros.ros.runtime).
 
-After each batch the recorder publishes on ``/recorder/progress`` (not recorded) the older of
-the newest /clock and the newest /swarm/poses it has written (both come every step, and one
-topic's reader can lag the other's), and a lockstep world holds its steps while it would run
-more than ``recorder_window`` steps ahead of it (swarm_nf_ros.ros.lockstep).
+After each batch, and after each episode event, the recorder publishes on
+``/recorder/progress`` (not recorded) the stamp up to which it has written every per-step topic
+still being published (each topic's reader can lag the others'): the /clock, the poses, and each
+travelling agent's actions, rewards and diagnostics, the diagnostics with their period in mind
+(:class:`swarm_nf_ros.ros.recorder_progress.RecorderProgress`, whose docstring says which
+topics count when, and why that never waits on a topic gone silent). A lockstep world holds its
+steps while it would run more than ``recorder_window`` steps ahead of it
+(swarm_nf_ros.ros.lockstep).
+/swarm/markers does not count: its frames come every ``marker_every`` steps (a world parameter
+the recorder is not told; 0 sends none) and at an episode's end, so the writer's 100 frames
+span some ten windows of steps, and the arena's markers share the topic with a history of one,
+once per episode. /swarm/episode (a few events per episode) does not count either.
 
 DDS keeps what the recorder has received but not yet taken (up to :data:`RECORD_DEPTH` messages
 per topic); messages it reports lost (a recorder that fell further behind than the writers'
@@ -36,6 +44,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import struct
 import sys
 import time
 from collections.abc import Iterator, Sequence
@@ -60,6 +69,7 @@ from swarm_nf_ros.ros import convert
 from swarm_nf_ros.ros.events import AgentMissing, EventError, RunAborted, RunFinished
 from swarm_nf_ros.ros.guard import PublisherGuard
 from swarm_nf_ros.ros.params import RecorderSettings, read_recorder_settings
+from swarm_nf_ros.ros.recorder_progress import RecorderProgress
 from swarm_nf_ros.ros.policy import FOREIGN_PUBLISHERS_KEY, Foreign, PublisherPolicy
 from swarm_nf_ros.errors import SwarmNfError, describe_os_error
 from swarm_nf_ros.ros.runtime import node_main
@@ -188,9 +198,8 @@ class RecorderNode(Node):
         self.error: str | None = None
         self._ended_at: float | None = None
         self._last_message_at = time.monotonic()
-        self._newest: dict[str, bytes | None] = {CLOCK: None, POSES: None}
-        """The newest /clock and /swarm/poses written (CDR)."""
-        self._progress_ns = -1
+        self.progress = RecorderProgress(n, s.step_period_ns, s.diagnostics_every)
+        """What ``/recorder/progress`` reports (swarm_nf_ros.ros.recorder_progress)."""
         # The recorder keeps every message (DDS does not say who sent one) but names every
         # publisher the policy does not allow, in the log and in the bag's metadata.
         policy = PublisherPolicy(n)
@@ -232,27 +241,34 @@ class RecorderNode(Node):
         if not batch:
             return
         batch.sort()
-        newest = self._newest
+        progress = self.progress
+        newest: dict[str, bytes] = {}  # per counted topic, the last message of the batch
         try:
             for received, _, topic, data in batch:
                 self.writer.write(topic, data, received)
-                if topic in newest:
+                if progress.counted(topic):
                     newest[topic] = data
             self.writer.flush()
         except (OSError, SwarmNfError) as exc:
             self._fail(exc)
             return
         self._last_message_at = time.monotonic()
-        clock, poses = newest[CLOCK], newest[POSES]
-        if clock is not None:  # /clock: only the world sends it
+        if CLOCK in newest:  # /clock: only the world sends it
             self._watchdog.heard(self._last_message_at)
-        if clock is not None and poses is not None:
-            # Both come every step, poses first: the world waits on the one that lags (their
-            # header stamps sit where /clock's does).
-            progress = min(convert.clock_ns_from_cdr(clock), convert.clock_ns_from_cdr(poses))
-            if progress > self._progress_ns:
-                self._progress_ns = progress
-                self._progress.publish(convert.clock_msg(progress))
+        for topic, data in newest.items():
+            # The header stamps of the poses, rewards, actions and diagnostics sit where
+            # /clock's does.
+            try:
+                progress.written(topic, convert.clock_ns_from_cdr(data))
+            except (IndexError, struct.error):
+                continue  # too short to be a message of this run (it is in the bag anyway)
+        self._report()
+
+    def _report(self) -> None:
+        """Publish the progress if it has moved on (after a batch, or an event)."""
+        ns = self.progress.advance()
+        if ns is not None:
+            self._progress.publish(convert.clock_msg(ns))
 
     def _fail(self, exc: BaseException) -> None:
         """The bag cannot be written (a full disk, say): stop recording, keep what is on disk,
@@ -299,10 +315,15 @@ class RecorderNode(Node):
     def _on_event(self, msg: DiagnosticArray) -> None:
         self._watchdog.heard(time.monotonic())
         try:
-            _, event = convert.event_from_msg(msg)
+            ns, event = convert.event_from_msg(msg)
         except EventError as exc:
             self.get_logger().warning(f"ignored episode event: {exc}", throttle_duration_sec=5.0)
             return
+        if not self.done.done():
+            # An arrival (say) may be all that held the progress: nothing else may come while
+            # the world holds.
+            self.progress.event(ns, event)
+            self._report()
         if isinstance(event, AgentMissing):
             self._watchdog.quiet_for(time.monotonic(), event.wait_s)
         if isinstance(event, (RunFinished, RunAborted)) and self._ended_at is None:
