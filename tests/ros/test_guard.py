@@ -32,28 +32,21 @@ from swarm_nf_ros.scenarios import resolve
 from swarm_nf_ros.train import make_run, run_episode
 
 
-class Rogue:
-    """A plain rclpy node in a context of its own on the run's domain: it reads /clock and
-    answers every step with a valid move on ``topic`` (the hijack of issue 18)."""
+class _Intruder:
+    """A plain rclpy node in a context of its own on the run's domain, spun in a thread of its
+    own once the subclass has made its publishers and subscriptions (``_start``)."""
 
-    def __init__(self, domain_id, topic, name="rogue", namespace="/"):
+    def __init__(self, domain_id, name, namespace="/"):
         self.context = Context()
         rclpy.init(context=self.context, domain_id=domain_id)
         self.node = Node(name, namespace=namespace, context=self.context)
-        self.sent = []
         self._stop = threading.Event()
-        self.created_at = time.monotonic()
-        self._pub = self.node.create_publisher(TwistStamped, topic, STEP_QOS)
-        self.node.create_subscription(Clock, CLOCK, self._on_clock, STEP_QOS)
+
+    def _start(self):
         self._executor = make_executor(self.context, "single")
         self._executor.add_node(self.node)
         self._thread = threading.Thread(target=self._spin, daemon=True)
         self._thread.start()
-
-    def _on_clock(self, msg):
-        ns = convert.clock_from_msg(msg)
-        self._pub.publish(convert.action_msg(ns, 0))
-        self.sent.append(ns)
 
     def _spin(self):
         while not self._stop.is_set():
@@ -66,6 +59,24 @@ class Rogue:
         self.node.destroy_node()
         self._executor.shutdown()
         rclpy.try_shutdown(context=self.context)
+
+
+class Rogue(_Intruder):
+    """It reads /clock and answers every step with a valid move on ``topic`` (the hijack of
+    issue 18)."""
+
+    def __init__(self, domain_id, topic, name="rogue", namespace="/"):
+        super().__init__(domain_id, name, namespace)
+        self.sent = []
+        self.created_at = time.monotonic()
+        self._pub = self.node.create_publisher(TwistStamped, topic, STEP_QOS)
+        self.node.create_subscription(Clock, CLOCK, self._on_clock, STEP_QOS)
+        self._start()
+
+    def _on_clock(self, msg):
+        ns = convert.clock_from_msg(msg)
+        self._pub.publish(convert.action_msg(ns, 0))
+        self.sent.append(ns)
 
 
 def _wait_until_seen(domain_id, name, timeout_s=10.0):
@@ -181,27 +192,21 @@ def test_allowed_foreign_publishers_are_counted_in_run_json(domain_id, monkeypat
         "(only /agent_1/agent_1 may publish there)"]
 
 
-class Forger:
+class Forger(_Intruder):
     """An intruder that reads /clock and, every step, sends what cannot be the world's: NaN,
     out-of-arena and wrongly counted poses for the next step, a replay of the last step's poses,
     every 30 steps a flood of far-future poses, bad rewards, and fake or malformed episode events (a
     ``finished`` with the run's own episode count among them)."""
 
     def __init__(self, domain_id, episodes):
-        self.context = Context()
-        rclpy.init(context=self.context, domain_id=domain_id)
-        self.node = Node("forger", context=self.context)
+        super().__init__(domain_id, "forger")
         self.episodes = episodes
         self.steps = 0
         self._poses = self.node.create_publisher(PoseArray, POSES, STEP_QOS)
         self._reward = self.node.create_publisher(Vector3Stamped, reward_topic(0), STEP_QOS)
         self._events = self.node.create_publisher(DiagnosticArray, EPISODE, EVENT_QOS)
         self.node.create_subscription(Clock, CLOCK, self._on_clock, STEP_QOS)
-        self._stop = threading.Event()
-        self._executor = make_executor(self.context, "single")
-        self._executor.add_node(self.node)
-        self._thread = threading.Thread(target=self._spin, daemon=True)
-        self._thread.start()
+        self._start()
 
     def _on_clock(self, msg):
         ns, period = convert.clock_from_msg(msg), 100_000_000
@@ -220,18 +225,6 @@ class Forger:
             bad.status[0].message = "begin"
             self._events.publish(bad)
         self.steps += 1
-
-    def _spin(self):
-        while not self._stop.is_set():
-            self._executor.spin_once(timeout_sec=0.02)
-
-    def close(self):
-        self._stop.set()
-        self._thread.join(5)
-        self._executor.remove_node(self.node)
-        self.node.destroy_node()
-        self._executor.shutdown()
-        rclpy.try_shutdown(context=self.context)
 
 
 def test_forged_poses_rewards_floods_and_a_fake_finished_change_nothing_and_are_counted(
