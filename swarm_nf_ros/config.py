@@ -55,6 +55,7 @@ Coefficients = Literal["positive", "net"]
 CrashCritic = Literal["learn", "skip"]
 ActorUpdate = Literal["printed", "policy_gradient"]
 Inputs = Literal["position", "position+neighbour"]
+NeighbourRules = Literal["product", "additive"]
 BaselineAlgorithm = Literal["qlearning", "sarsa"]
 Segment = tuple[tuple[float, float], tuple[float, float]]
 
@@ -141,6 +142,13 @@ class LearnerConfig:
     A wider one makes few functions there (Eq. 3 spaces them by sigma sqrt(-2 ln F)), so the
     rules, the product over dimensions, grow by a small factor instead of hundreds. See
     docs/departures.md."""
+    neighbour_rules: NeighbourRules = "product"
+    """How the neighbour offset enters the rules: ``product`` (Eq. 2 over all four dimensions)
+    makes every rule a combination of a position cell and an offset cell; ``additive`` gives the
+    offset rules of its own, so the net is two nets, over (x, y) and over (dx, dy), whose V and
+    A_j (Eq. 4, 5, each normalised over its own rules) add up and whose weights learn from the
+    same TD error (Eq. 10-12). The route is then learnt once, not once per offset cell. Needs
+    ``actor_normalization: firing``. See docs/departures.md."""
     epsilon: float = 0.0
     """Exploration floor: the direction is drawn from (1 - epsilon) P_j + epsilon / m, P_j of
     Eq. 6, so no direction's probability falls below epsilon / m however the preferences go.
@@ -190,6 +198,19 @@ class LearnerConfig:
             math.isfinite(self.neighbour_clip) and self.neighbour_clip > 0, "neighbour_clip",
             "must be a finite number > 0", self.neighbour_clip,
         )
+        _require(
+            self.neighbour_rules in get_args(NeighbourRules), "neighbour_rules",
+            f"must be one of {list(get_args(NeighbourRules))}", self.neighbour_rules,
+        )
+        if self.neighbour_rules == "additive":
+            _require(
+                self.inputs == "position+neighbour", "neighbour_rules",
+                "additive needs inputs: position+neighbour", self.neighbour_rules,
+            )
+            _require(
+                self.actor_normalization == "firing", "neighbour_rules",
+                "additive needs actor_normalization: firing", self.neighbour_rules,
+            )
         if self.neighbour_sigma is not None:
             _require(
                 math.isfinite(self.neighbour_sigma) and self.neighbour_sigma > 0,
@@ -222,6 +243,14 @@ class LearnerConfig:
         if self.inputs == "position+neighbour" and self.neighbour_sigma is not None:
             return tuple(self.sigma if d < 2 else self.neighbour_sigma for d in range(n_inputs))
         return (self.sigma,) * n_inputs
+
+    def input_groups(self, n_inputs: int) -> tuple[int, ...]:
+        """The rule groups of the fuzzy net (sizes of consecutive input dimensions): one group
+        of all (the paper's product), or position and offset with ``neighbour_rules:
+        additive``."""
+        if self.neighbour_rules == "additive" and n_inputs > 2:
+            return (2, n_inputs - 2)
+        return (n_inputs,)
 
 
 @dataclass(frozen=True)

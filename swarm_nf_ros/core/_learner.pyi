@@ -15,6 +15,8 @@ class Activation(NamedTuple):
     rules: tuple[int, ...]
     phi: tuple[float, ...]
     phi_sum: float
+    group_ends: tuple[int, ...] = ()
+    group_sums: tuple[float, ...] = ()
 
 class FuzzyNet:
     n_inputs: int
@@ -23,10 +25,12 @@ class FuzzyNet:
     radius: float
     def __init__(
         self, n_inputs: int, sigma: float, threshold: float, radius: float | None = None,
-        sigmas: Sequence[float] | None = None,
+        sigmas: Sequence[float] | None = None, groups: Sequence[int] | None = None,
     ) -> None: ...
     @property
     def sigmas(self) -> list[float]: ...
+    @property
+    def groups(self) -> list[int]: ...
     @property
     def mf_counts(self) -> list[int]: ...
     @property

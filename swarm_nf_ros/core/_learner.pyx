@@ -58,11 +58,16 @@ def window_radius(double sigma):
 
 
 class Activation(NamedTuple):
-    """The rules that fire for one input: their ids, fitness phi_k (Eq. 2) and sum_k phi_k."""
+    """The rules that fire for one input: their ids, fitness phi_k (Eq. 2) and sum_k phi_k.
+
+    ``group_ends`` and ``group_sums``: where each rule group's entries end in ``rules`` and the
+    sum of their phi_k (one group unless the net is additive)."""
 
     rules: tuple
     phi: tuple
     phi_sum: float
+    group_ends: tuple = ()
+    group_sums: tuple = ()
 
 cdef int[4][2] _ORTHOGONAL = [[2, 3], [2, 3], [0, 1], [0, 1]]
 """For each basis direction a_j (up, down, left, right), the two orthogonal to it."""
@@ -107,12 +112,18 @@ cdef class Window:
     cdef double[::1] phi
     cdef Py_ssize_t n
     cdef double phi_sum
+    cdef int n_groups
+    cdef Py_ssize_t group_end[MAX_INPUTS]
+    """Where each rule group's entries end (the first group's start at 0)."""
+    cdef double group_sum[MAX_INPUTS]
+    """Each rule group's sum_k phi_k."""
 
     def __cinit__(self):
         self.rules = np.empty(64, dtype=np.intp)
         self.phi = np.empty(64, dtype=np.float64)
         self.n = 0
         self.phi_sum = 0.0
+        self.n_groups = 0
 
     cdef int reserve(self, Py_ssize_t size) except -1:
         cdef Py_ssize_t cap = self.rules.shape[0]
@@ -129,6 +140,8 @@ cdef class Window:
             tuple([self.rules[c] for c in range(self.n)]),
             tuple([self.phi[c] for c in range(self.n)]),
             self.phi_sum,
+            tuple([self.group_end[g] for g in range(self.n_groups)]),
+            tuple([self.group_sum[g] for g in range(self.n_groups)]),
         )
 
 
@@ -139,7 +152,11 @@ cdef class FuzzyNet:
     fitness is the product of its memberships (Eq. 2). Only the functions within ``radius`` of
     the input in each dimension are evaluated (see ``swarm_nf_ros.core.fuzzy``). Every dimension
     has width ``sigma`` unless ``sigmas`` gives one per dimension (its window radius then follows
-    each width)."""
+    each width).
+
+    ``groups`` (sizes of consecutive runs of dimensions, default one group of all) makes the net
+    additive: the rules are the product over each group's dimensions, group by group, and a rule
+    has no membership function (index -1) in the dimensions of the other groups."""
 
     cdef readonly int n_inputs
     cdef readonly double sigma
@@ -164,19 +181,37 @@ cdef class FuzzyNet:
     cdef Py_ssize_t[:, ::1] _win_ids
     cdef double[:, ::1] _win_b
     cdef Py_ssize_t _win_n[MAX_INPUTS]
+    cdef int _n_groups
+    cdef int _gstart[MAX_INPUTS]
+    cdef int _gend[MAX_INPUTS]
+    cdef int _group[MAX_INPUTS]
+    """The group of each dimension; group g spans dimensions _gstart[g] .. _gend[g] - 1."""
+    cdef Py_ssize_t _toff[MAX_INPUTS]
+    """Where group g's part of the rule table starts."""
     cdef Window _scratch
 
-    def __cinit__(self, int n_inputs, double sigma, double threshold, radius=None, sigmas=None):
+    def __cinit__(self, int n_inputs, double sigma, double threshold, radius=None, sigmas=None,
+                  groups=None):
         if n_inputs < 1 or n_inputs > MAX_INPUTS:
             raise ValueError(f"n_inputs must be in 1..{MAX_INPUTS}, got {n_inputs}")
         widths = [sigma] * n_inputs if sigmas is None else [float(s) for s in sigmas]
         if len(widths) != n_inputs or not all(s > 0 for s in widths):
             raise ValueError(f"sigmas must be {n_inputs} widths > 0, got {sigmas!r}")
+        sizes = [n_inputs] if groups is None else [int(g) for g in groups]
+        if sum(sizes) != n_inputs or not all(g >= 1 for g in sizes):
+            raise ValueError(f"groups must be sizes >= 1 adding up to {n_inputs}, got {groups!r}")
+        cdef int d, g, start = 0
+        self._n_groups = len(sizes)
+        for g in range(self._n_groups):
+            self._gstart[g] = start
+            self._gend[g] = start + sizes[g]
+            for d in range(start, start + sizes[g]):
+                self._group[d] = g
+            start += sizes[g]
         self.n_inputs = n_inputs
         self.sigma = sigma
         self.threshold = threshold
         self.radius = window_radius(sigma) if radius is None else radius
-        cdef int d
         for d in range(n_inputs):
             self._sigmas[d] = widths[d]
             self._two_sigma_sq[d] = 2.0 * widths[d] * widths[d]
@@ -212,8 +247,13 @@ cdef class FuzzyNet:
         return [self._sigmas[d] for d in range(self.n_inputs)]
 
     @property
+    def groups(self):
+        """The number of dimensions in each rule group (one group: the paper's product net)."""
+        return [self._gend[g] - self._gstart[g] for g in range(self._n_groups)]
+
+    @property
     def n_rules(self):
-        """K = prod_i L_i."""
+        """K = prod_i L_i (summed over the groups of an additive net)."""
         return self._n_rules
 
     @property
@@ -258,14 +298,22 @@ cdef class FuzzyNet:
         mfs = np.asarray(rule_mfs, dtype=np.intp).reshape(-1, self.n_inputs)
         counts = [len(c) for c in cs]
         k = mfs.shape[0]
-        expected = math.prod(counts) if k else 0
-        product = k == expected and (k == 0 or (
-            bool((mfs >= 0).all()) and bool((mfs < np.asarray(counts)).all())
-            and len(np.unique(mfs, axis=0)) == k
-        ))
-        if not product:
-            raise ValueError("rule table is not the Cartesian product of the membership functions")
-        cdef int d
+        cdef int d, g
+        product = k == 0 or (
+            bool((mfs < np.asarray(counts)).all()) and len(np.unique(mfs, axis=0)) == k)
+        rows = 0
+        for g in range(self._n_groups):
+            inside = np.zeros(self.n_inputs, dtype=bool)
+            inside[self._gstart[g]:self._gend[g]] = True
+            mine = (mfs[:, inside] >= 0).all(axis=1) if k else np.zeros(0, dtype=bool)
+            size = int(mine.sum())
+            expected = math.prod(counts[self._gstart[g]:self._gend[g]])
+            product = product and (size == expected or k == 0) and (
+                size == 0 or bool((mfs[mine][:, ~inside] == -1).all()))
+            rows += size
+        if not product or rows != k:
+            raise ValueError("rule table is not the Cartesian product of the membership functions"
+                             + (" within each group" if self._n_groups > 1 else ""))
         self._reserve_mfs(max(counts) if counts else 0)
         for d in range(self.n_inputs):
             self._count[d] = counts[d]
@@ -295,22 +343,33 @@ cdef class FuzzyNet:
         return 0
 
     cdef void _set_strides(self) noexcept:
-        cdef int d
-        cdef Py_ssize_t s = 1
-        for d in range(self.n_inputs - 1, -1, -1):
-            self._stride[d] = s
-            s *= self._tcap[d]
+        """Each group's table part is laid out with its last dimension fastest."""
+        cdef int d, g
+        cdef Py_ssize_t s, offset = 0
+        for g in range(self._n_groups):
+            self._toff[g] = offset
+            s = 1
+            for d in range(self._gend[g] - 1, self._gstart[g] - 1, -1):
+                self._stride[d] = s
+                s *= self._tcap[d]
+            offset += s
 
     cdef int _rebuild_table(self) except -1:
-        cdef Py_ssize_t size = 1, k, flat
-        cdef int d
-        for d in range(self.n_inputs):
-            size *= self._tcap[d]
+        cdef Py_ssize_t size = 0, part, k, flat
+        cdef int d, g
+        for g in range(self._n_groups):
+            part = 1
+            for d in range(self._gstart[g], self._gend[g]):
+                part *= self._tcap[d]
+            size += part
         self._table = np.full(size, -1, dtype=np.intp)
         self._set_strides()
         for k in range(self._n_rules):
-            flat = 0
-            for d in range(self.n_inputs):
+            g = 0
+            while self._rule_mfs[k, self._gstart[g]] < 0:
+                g += 1
+            flat = self._toff[g]
+            for d in range(self._gstart[g], self._gend[g]):
                 flat += self._rule_mfs[k, d] * self._stride[d]
             self._table[flat] = k
         return 0
@@ -366,7 +425,8 @@ cdef class FuzzyNet:
 
     cdef Py_ssize_t _add_mf(self, int dim, double centre) except -1:
         """A new function in ``dim`` centred on ``centre``, and a rule with every combination of
-        the other dimensions' functions (in lexicographic order). Returns the rules created."""
+        the functions of the other dimensions of its group (in lexicographic order). Returns the
+        rules created."""
         cdef Py_ssize_t mf = self._count[dim]
         self._reserve_mfs(mf + 1)
         self._centres[dim, mf] = centre
@@ -383,8 +443,8 @@ cdef class FuzzyNet:
                 self._tcap[dim] *= 2
             self._rebuild_table()
         cdef Py_ssize_t created = 1
-        cdef int d
-        for d in range(self.n_inputs):
+        cdef int d, g = self._group[dim], lo = self._gstart[g], hi = self._gend[g]
+        for d in range(lo, hi):
             if d != dim:
                 created *= self._count[d]
         if created == 0:
@@ -393,19 +453,20 @@ cdef class FuzzyNet:
         cdef Py_ssize_t idx[MAX_INPUTS]
         cdef Py_ssize_t c, flat, k
         for d in range(self.n_inputs):
-            idx[d] = 0
+            idx[d] = 0 if lo <= d < hi else -1
         idx[dim] = mf
         for c in range(created):
             k = self._n_rules
-            flat = 0
+            flat = self._toff[g]
             for d in range(self.n_inputs):
                 self._rule_mfs[k, d] = idx[d]
+            for d in range(lo, hi):
                 flat += idx[d] * self._stride[d]
             self._table[flat] = k
             self._n_rules = k + 1
             # the next combination: the last dimension fastest, ``dim`` held at mf
-            d = self.n_inputs - 1
-            while d >= 0:
+            d = hi - 1
+            while d >= lo:
                 if d != dim:
                     idx[d] += 1
                     if idx[d] < self._count[d]:
@@ -429,32 +490,51 @@ cdef class FuzzyNet:
             if self._win_n[d] == 0:
                 out.n = 0
                 out.phi_sum = 0.0
+                out.n_groups = 0
                 return created
-            size *= self._win_n[d]
+        cdef int g, lo, hi
+        cdef Py_ssize_t part
+        size = 0
+        for g in range(self._n_groups):
+            part = 1
+            for d in range(self._gstart[g], self._gend[g]):
+                part *= self._win_n[d]
+            size += part
         out.reserve(size)
         cdef Py_ssize_t idx[MAX_INPUTS]
-        cdef Py_ssize_t c, flat
-        cdef double p, total = 0.0
-        for d in range(n):
-            idx[d] = 0
-        for c in range(size):
-            p = self._win_b[0, idx[0]]
-            flat = self._win_ids[0, idx[0]] * self._stride[0]
-            for d in range(1, n):
-                p *= self._win_b[d, idx[d]]  # Eq. 2
-                flat += self._win_ids[d, idx[d]] * self._stride[d]
-            out.rules[c] = self._table[flat]
-            out.phi[c] = p
-            total += p
-            d = n - 1
-            while d >= 0:
-                idx[d] += 1
-                if idx[d] < self._win_n[d]:
-                    break
+        cdef Py_ssize_t c = 0, end, flat
+        cdef double p, part_sum, total = 0.0
+        for g in range(self._n_groups):
+            lo, hi = self._gstart[g], self._gend[g]
+            part = 1
+            for d in range(lo, hi):
                 idx[d] = 0
-                d -= 1
+                part *= self._win_n[d]
+            end = c + part
+            part_sum = 0.0
+            while c < end:
+                p = self._win_b[lo, idx[lo]]
+                flat = self._toff[g] + self._win_ids[lo, idx[lo]] * self._stride[lo]
+                for d in range(lo + 1, hi):
+                    p *= self._win_b[d, idx[d]]  # Eq. 2
+                    flat += self._win_ids[d, idx[d]] * self._stride[d]
+                out.rules[c] = self._table[flat]
+                out.phi[c] = p
+                part_sum += p
+                total += p
+                c += 1
+                d = hi - 1
+                while d >= lo:
+                    idx[d] += 1
+                    if idx[d] < self._win_n[d]:
+                        break
+                    idx[d] = 0
+                    d -= 1
+            out.group_end[g] = end
+            out.group_sum[g] = part_sum
         out.n = size
         out.phi_sum = total
+        out.n_groups = self._n_groups
         return created
 
 
@@ -496,7 +576,9 @@ cdef class ActorCritic:
         if config.n_actions != N_ACTIONS:
             raise ValueError(f"n_actions must be {N_ACTIONS}, got {config.n_actions}")
         self.net = FuzzyNet(n_inputs, config.sigma, config.threshold, radius,
-                            config.input_sigmas(n_inputs))
+                            config.input_sigmas(n_inputs), config.input_groups(n_inputs))
+        if self.net._n_groups > 1 and config.actor_normalization != "firing":
+            raise ValueError("an additive net needs actor_normalization: firing")
         self.learning = True
         self._v_init = config.v_init
         self._w_init = config.w_init
@@ -580,18 +662,44 @@ cdef class ActorCritic:
     # --- Eq. 4-6 ------------------------------------------------------------------------------
 
     cdef double _value(self, Window a) noexcept:
-        """Eq. 4: V(x) = sum_k v_k phi_k / sum_k phi_k."""
-        cdef double total = 0.0
-        cdef Py_ssize_t c
-        for c in range(a.n):
-            total += self._v[a.rules[c]] * a.phi[c]
-        return total / a.phi_sum
+        """Eq. 4: V(x) = sum_k v_k phi_k / sum_k phi_k; an additive net's V is the sum of its
+        groups' Eq. 4, each over its own rules."""
+        cdef double total = 0.0, out = 0.0
+        cdef Py_ssize_t c, start = 0
+        cdef int g
+        if a.n_groups <= 1:
+            for c in range(a.n):
+                total += self._v[a.rules[c]] * a.phi[c]
+            return total / a.phi_sum
+        for g in range(a.n_groups):
+            total = 0.0
+            for c in range(start, a.group_end[g]):
+                total += self._v[a.rules[c]] * a.phi[c]
+            out += total / a.group_sum[g]
+            start = a.group_end[g]
+        return out
 
     cdef void _action_values(self, Window a, double* values) noexcept:
-        """Eq. 5: A_j(x) = sum_k w_kj phi_k / (sum_k phi_k, or as printed sum_k w_kj)."""
+        """Eq. 5: A_j(x) = sum_k w_kj phi_k / (sum_k phi_k, or as printed sum_k w_kj); an
+        additive net's A_j is the sum of its groups' (firing-normalised) Eq. 5."""
         cdef double n0 = 0.0, n1 = 0.0, n2 = 0.0, n3 = 0.0, p, s
-        cdef Py_ssize_t c, k
-        cdef int j
+        cdef Py_ssize_t c, k, start = 0
+        cdef int j, g
+        if a.n_groups > 1:
+            values[0] = values[1] = values[2] = values[3] = 0.0
+            for g in range(a.n_groups):
+                n0 = n1 = n2 = n3 = 0.0
+                for c in range(start, a.group_end[g]):
+                    k = a.rules[c]
+                    p = a.phi[c]
+                    n0 += self._w[k, 0] * p
+                    n1 += self._w[k, 1] * p
+                    n2 += self._w[k, 2] * p
+                    n3 += self._w[k, 3] * p
+                s = a.group_sum[g]
+                values[0] += n0 / s; values[1] += n1 / s; values[2] += n2 / s; values[3] += n3 / s
+                start = a.group_end[g]
+            return
         for c in range(a.n):
             k = a.rules[c]
             p = a.phi[c]

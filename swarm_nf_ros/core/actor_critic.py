@@ -38,7 +38,7 @@ from swarm_nf_ros.config import LearnerConfig, from_mapping, to_mapping
 from swarm_nf_ros._compiled import load
 
 _learner = load("core._learner")
-from swarm_nf_ros.core.fuzzy import dense_activation
+from swarm_nf_ros.core.fuzzy import dense_activation, dense_groups
 from swarm_nf_ros.errors import CheckpointError, ConfigError
 
 if TYPE_CHECKING:
@@ -51,7 +51,8 @@ __all__ = ["FORMAT", "VERSION", "FuzzyActorCritic"]
 FORMAT = "swarm_nf_ros.learner"
 VERSION = 1
 _STRUCTURAL = (
-    "sigma", "threshold", "n_actions", "actions", "inputs", "neighbour_clip", "neighbour_sigma"
+    "sigma", "threshold", "n_actions", "actions", "inputs", "neighbour_clip", "neighbour_sigma",
+    "neighbour_rules",
 )
 _BIT_GENERATORS = {
     name: getattr(np.random, name) for name in ("PCG64", "PCG64DXSM", "MT19937", "Philox", "SFC64")
@@ -91,8 +92,15 @@ class FuzzyActorCritic(_ActorCritic):
     # --- dense reference (tests and benchmarks) --------------------------------------------
 
     def dense_value_and_actions(self, x: Any) -> tuple[float, list[float]]:
-        """Eq. 4 and 5 summed over every rule, the naive O(K) way."""
+        """Eq. 4 and 5 summed over every rule, the naive O(K) way (an additive net's group by
+        group, added up)."""
         phi = dense_activation(self.net, x)
+        if len(self.net.groups) > 1:
+            value, actions = 0.0, np.zeros(self.config.n_actions)
+            for group in dense_groups(self.net):
+                value += float(self.v[group] @ phi[group] / phi[group].sum())
+                actions += self.w[group].T @ phi[group] / phi[group].sum()
+            return value, list(actions)
         value = float(self.v @ phi / phi.sum())
         num = self.w.T @ phi
         if self.config.actor_normalization == "firing":

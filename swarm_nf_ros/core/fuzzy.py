@@ -3,7 +3,8 @@
 Each input dimension i has a growing list of Gaussian membership functions B_i^s with a fixed
 width sigma. Rules are the Cartesian product of the per-dimension functions, so a net with L_i
 functions in dimension i has K = prod_i L_i rules, and a rule's fitness is the product of its
-memberships (Eq. 2). The arithmetic is compiled (``_learner.pyx``, class ``FuzzyNet``); this
+memberships (Eq. 2). An additive net (``groups``) is the same within each group of dimensions:
+its rules are the product over each group's functions, group by group. The arithmetic is compiled (``_learner.pyx``, class ``FuzzyNet``); this
 module documents it and keeps a naive numpy evaluation of every rule as the reference.
 
 The window. Evaluating all K rules would make every step cost O(K). It need not: only the
@@ -45,7 +46,9 @@ else:
     FuzzyNet = _learner.FuzzyNet
     window_radius = _learner.window_radius
 
-__all__ = ["NEGLIGIBLE", "Activation", "FuzzyNet", "dense_activation", "window_radius"]
+__all__ = [
+    "NEGLIGIBLE", "Activation", "FuzzyNet", "dense_activation", "dense_groups", "window_radius",
+]
 
 
 def dense_activation(net: FuzzyNet, x: Sequence[float]) -> npt.NDArray[np.float64]:
@@ -56,5 +59,16 @@ def dense_activation(net: FuzzyNet, x: Sequence[float]) -> npt.NDArray[np.float6
         c = np.asarray(centres, dtype=np.float64)
         sigma = net.sigmas[dim]
         b = np.exp(-((float(x[dim]) - c) ** 2) / (2.0 * sigma * sigma))  # Eq. 1
-        phi *= b[mfs[:, dim]]  # Eq. 2
+        mine = mfs[:, dim] >= 0  # an additive net's rules of the other groups: no function here
+        phi[mine] *= b[mfs[mine, dim]]  # Eq. 2
     return phi
+
+
+def dense_groups(net: FuzzyNet) -> list[npt.NDArray[np.bool_]]:
+    """For each rule group of ``net`` (one unless it is additive), which rules belong to it."""
+    mfs = net.rule_mfs
+    out, start = [], 0
+    for size in net.groups:
+        out.append(mfs[:, start] >= 0)
+        start += size
+    return out

@@ -283,3 +283,36 @@ def test_a_learner_with_non_finite_weights_is_refused_in_one_line(tmp_path, key,
         FuzzyActorCritic.load(path)
     assert str(info.value) == (f"{path}: 1 of {arrays[key].size} values of {key} are not finite "
                                "(NaN or infinite): not a learner to go on from")
+
+
+def test_an_additive_learner_saves_and_continues_identically(tmp_path):
+    cfg = LearnerConfig(sigma=0.5, inputs="position+neighbour", neighbour_sigma=1.5,
+                        neighbour_rules="additive", actions="combined")
+    a = FuzzyActorCritic(cfg, 4, np.random.default_rng(3))
+    rng = np.random.default_rng(4)
+    x = (1.0, 1.0, 0.5, -0.5)
+    a.reset(x)
+    for _ in range(300):
+        dx, dy = a.act()
+        x = (x[0] + 0.3 * dx, x[1] + 0.3 * dy, float(rng.uniform(-3, 3)), float(rng.uniform(-3, 3)))
+        a.update(float(rng.normal()), x, False)
+    b = FuzzyActorCritic.load(a.save(tmp_path / "a.npz"))
+    assert np.array_equal(b.net.rule_mfs, a.net.rule_mfs) and np.array_equal(b.v, a.v)
+    for learner in (a, b):
+        learner.reset((3.0, 4.0, 1.0, 1.0))
+    assert [a.act() for _ in range(50)] == [b.act() for _ in range(50)]
+    product = LearnerConfig(sigma=0.5, inputs="position+neighbour", neighbour_sigma=1.5,
+                            actions="combined")
+    with pytest.raises(CheckpointError, match="saved with neighbour_rules='additive'"):
+        FuzzyActorCritic.load(tmp_path / "a.npz", config=product)
+
+
+@pytest.mark.parametrize("change, message", [
+    ({"inputs": "position"}, "neighbour_rules: additive needs inputs: position\\+neighbour"),
+    ({"actor_normalization": "weights"}, "neighbour_rules: additive needs actor_normalization"),
+    ({"neighbour_rules": "sum"}, "neighbour_rules: must be one of"),
+])
+def test_neighbour_rules_are_validated(change, message):
+    base = {"inputs": "position+neighbour", "neighbour_rules": "additive"}
+    with pytest.raises(ConfigError, match=message):
+        LearnerConfig(**{**base, **change})

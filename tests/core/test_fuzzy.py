@@ -139,3 +139,66 @@ def test_a_wide_neighbour_offset_makes_few_functions_and_the_window_stays_exact(
         assert abs(learner.value(x) - dense_v) <= 1e-12 * max(1.0, abs(dense_v))
         for a, d in zip(learner.action_values(x), dense_a):
             assert abs(a - d) <= 1e-12 * max(1.0, abs(d))
+
+
+def test_an_additive_net_makes_rules_within_each_group_only():
+    net = FuzzyNet(4, sigma=0.5, threshold=0.4, groups=[2, 2])
+    assert net.groups == [2, 2]
+    assert net.grow([0.0, 0.0, 0.0, 0.0]) == 2  # one rule over (x, y), one over (dx, dy)
+    assert net.grow([2.0, 0.0, 0.0, 0.0]) == 1  # a new x function: one more position rule
+    assert net.grow([2.0, 2.0, 2.0, 0.0]) == 2 + 1  # a new y function: 2 rules; dx: 1
+    assert net.mf_counts == [2, 2, 2, 1] and net.n_rules == 2 * 2 + 2 * 1
+    mfs = net.rule_mfs
+    position = (mfs[:, :2] >= 0).all(axis=1)
+    assert (mfs[position][:, 2:] == -1).all() and (mfs[~position][:, :2] == -1).all()
+    assert sorted(map(tuple, mfs[position][:, :2].tolist())) == [(0, 0), (0, 1), (1, 0), (1, 1)]
+    a = net.activation([1.0, 1.0, 1.0, 0.0])
+    assert a.group_ends == (4, 6) and a.group_sums[0] + a.group_sums[1] == pytest.approx(a.phi_sum)
+    phi = dense_activation(net, [1.0, 1.0, 1.0, 0.0])
+    assert sorted(a.phi) == pytest.approx(sorted(phi), abs=1e-15)
+    with pytest.raises(ValueError, match="groups must be sizes >= 1 adding up to 4"):
+        FuzzyNet(4, sigma=0.5, threshold=0.4, groups=[2, 1])
+
+
+def test_an_additive_net_restores_and_rejects_a_table_that_mixes_groups():
+    net = FuzzyNet(4, sigma=0.5, threshold=0.4, groups=[2, 2])
+    for x in ([0.0, 0.0, 0.0, 0.0], [2.0, 1.0, -1.5, 1.5], [4.0, 2.0, 1.5, -1.5]):
+        net.grow(x)
+    copy = FuzzyNet(4, sigma=0.5, threshold=0.4, groups=[2, 2])
+    copy.restore(net.centres, net.rule_mfs)
+    assert np.array_equal(copy.rule_mfs, net.rule_mfs)
+    x = [1.0, 1.0, 0.5, -0.5]
+    assert copy.activation(x) == net.activation(x)
+    bad = net.rule_mfs.copy()
+    bad[0, 2] = 0  # a position rule with an offset function too
+    with pytest.raises(ValueError, match="Cartesian product of the membership functions within"):
+        copy.restore(net.centres, bad)
+    with pytest.raises(ValueError, match="Cartesian product"):
+        copy.restore(net.centres, net.rule_mfs[:-1])
+
+
+def test_an_additive_learner_adds_the_two_nets_and_the_window_stays_exact():
+    cfg = LearnerConfig(sigma=0.5, inputs="position+neighbour", neighbour_sigma=1.5,
+                        neighbour_rules="additive")
+    assert cfg.input_groups(4) == (2, 2) and LearnerConfig().input_groups(2) == (2,)
+    learner = FuzzyActorCritic(cfg, 4, np.random.default_rng(0))
+    rng = np.random.default_rng(5)
+    points = np.column_stack([rng.uniform(0, 10, (300, 2)), rng.uniform(-3, 3, (300, 2))])
+    for x in points:
+        learner.reset(x)
+    counts = learner.net.mf_counts
+    assert learner.net.n_rules == counts[0] * counts[1] + counts[2] * counts[3]
+    learner.set_weights(v=rng.uniform(-100, 100, learner.net.n_rules),
+                        w=rng.uniform(-50, 50, (learner.net.n_rules, 4)))
+    for x in points[:50]:
+        dense_v, dense_a = learner.dense_value_and_actions(x)
+        assert abs(learner.value(x) - dense_v) <= 1e-12 * max(1.0, abs(dense_v))
+        for a, d in zip(learner.action_values(x), dense_a):
+            assert abs(a - d) <= 1e-12 * max(1.0, abs(d))
+    # V is the sum of the two groups' Eq. 4, not one Eq. 4 over their union
+    a = learner.net.activation(points[0])
+    v = learner.v
+    (end0, _), (sum0, sum1) = a.group_ends, a.group_sums
+    by_hand = (sum(v[k] * p for k, p in zip(a.rules[:end0], a.phi[:end0])) / sum0
+               + sum(v[k] * p for k, p in zip(a.rules[end0:], a.phi[end0:])) / sum1)
+    assert learner.value(points[0]) == pytest.approx(by_hand, rel=1e-12)
