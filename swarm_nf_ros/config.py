@@ -55,7 +55,7 @@ Coefficients = Literal["positive", "net"]
 CrashCritic = Literal["learn", "skip"]
 ActorUpdate = Literal["printed", "policy_gradient"]
 Inputs = Literal["position", "position+neighbour"]
-NeighbourRules = Literal["product", "additive"]
+NeighbourRules = Literal["product", "additive", "additive-actor"]
 BaselineAlgorithm = Literal["qlearning", "sarsa"]
 Segment = tuple[tuple[float, float], tuple[float, float]]
 
@@ -147,8 +147,10 @@ class LearnerConfig:
     makes every rule a combination of a position cell and an offset cell; ``additive`` gives the
     offset rules of its own, so the net is two nets, over (x, y) and over (dx, dy), whose V and
     A_j (Eq. 4, 5, each normalised over its own rules) add up and whose weights learn from the
-    same TD error (Eq. 10-12). The route is then learnt once, not once per offset cell. Needs
-    ``actor_normalization: firing``. See docs/departures.md."""
+    same TD error (Eq. 10-12). The route is then learnt once, not once per offset cell.
+    ``additive-actor``: the offset's rules carry actor weights only; the critic is V(x, y)
+    (Eq. 4 over the position's rules), and the offset shapes the policy through the TD error's
+    deviation from it. Both need ``actor_normalization: firing``. See docs/departures.md."""
     epsilon: float = 0.0
     """Exploration floor: the direction is drawn from (1 - epsilon) P_j + epsilon / m, P_j of
     Eq. 6, so no direction's probability falls below epsilon / m however the preferences go.
@@ -202,14 +204,14 @@ class LearnerConfig:
             self.neighbour_rules in get_args(NeighbourRules), "neighbour_rules",
             f"must be one of {list(get_args(NeighbourRules))}", self.neighbour_rules,
         )
-        if self.neighbour_rules == "additive":
+        if self.neighbour_rules != "product":
             _require(
                 self.inputs == "position+neighbour", "neighbour_rules",
-                "additive needs inputs: position+neighbour", self.neighbour_rules,
+                "needs inputs: position+neighbour", self.neighbour_rules,
             )
             _require(
                 self.actor_normalization == "firing", "neighbour_rules",
-                "additive needs actor_normalization: firing", self.neighbour_rules,
+                "needs actor_normalization: firing", self.neighbour_rules,
             )
         if self.neighbour_sigma is not None:
             _require(
@@ -246,9 +248,9 @@ class LearnerConfig:
 
     def input_groups(self, n_inputs: int) -> tuple[int, ...]:
         """The rule groups of the fuzzy net (sizes of consecutive input dimensions): one group
-        of all (the paper's product), or position and offset with ``neighbour_rules:
-        additive``."""
-        if self.neighbour_rules == "additive" and n_inputs > 2:
+        of all (the paper's product), or position and offset with an additive
+        ``neighbour_rules``."""
+        if self.neighbour_rules != "product" and n_inputs > 2:
             return (2, n_inputs - 2)
         return (n_inputs,)
 

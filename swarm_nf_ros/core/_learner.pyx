@@ -557,6 +557,8 @@ cdef class ActorCritic:
     cdef double[::1] _fired
     """Per rule, its fitness summed over this trial's decisions so far (``repeat_heat``)."""
     cdef bint _bounded, _firing, _policy_gradient, _combined, _net, _skip_still
+    cdef int _valued
+    """How many rule groups carry the critic (the rest only the actor): all, or the first."""
     cdef double[::1] _v
     cdef double[:, ::1] _w
     cdef double _w_sums[N_ACTIONS]
@@ -579,6 +581,7 @@ cdef class ActorCritic:
                             config.input_sigmas(n_inputs), config.input_groups(n_inputs))
         if self.net._n_groups > 1 and config.actor_normalization != "firing":
             raise ValueError("an additive net needs actor_normalization: firing")
+        self._valued = 1 if config.neighbour_rules == "additive-actor" else self.net._n_groups
         self.learning = True
         self._v_init = config.v_init
         self._w_init = config.w_init
@@ -663,7 +666,7 @@ cdef class ActorCritic:
 
     cdef double _value(self, Window a) noexcept:
         """Eq. 4: V(x) = sum_k v_k phi_k / sum_k phi_k; an additive net's V is the sum of its
-        groups' Eq. 4, each over its own rules."""
+        groups' Eq. 4, each over its own rules (of the groups that carry the critic)."""
         cdef double total = 0.0, out = 0.0
         cdef Py_ssize_t c, start = 0
         cdef int g
@@ -671,7 +674,7 @@ cdef class ActorCritic:
             for c in range(a.n):
                 total += self._v[a.rules[c]] * a.phi[c]
             return total / a.phi_sum
-        for g in range(a.n_groups):
+        for g in range(self._valued):
             total = 0.0
             for c in range(start, a.group_end[g]):
                 total += self._v[a.rules[c]] * a.phi[c]
@@ -880,11 +883,15 @@ cdef class ActorCritic:
         cdef Py_ssize_t c, k
         cdef double p, old, y, acc1, acc2, dw
         cdef int act
+        # Eq. 11 only for the rules of the groups that carry the critic (all but with
+        # ``neighbour_rules: additive-actor``)
+        cdef Py_ssize_t vend = a.n if self._valued >= a.n_groups else a.group_end[self._valued - 1]
         if self._bounded:
             for c in range(a.n):
                 k = a.rules[c]
                 p = a.phi[c]
-                self._v[k] += dv * p  # Eq. 11
+                if c < vend:
+                    self._v[k] += dv * p  # Eq. 11
                 for i in range(self._credit_n):  # Eq. 12, bounded: w_kj stays in [-b, b]
                     act = self._credit_a[i]
                     dw = dw1 if i == 0 else dw2
@@ -901,7 +908,8 @@ cdef class ActorCritic:
             for c in range(a.n):
                 k = a.rules[c]
                 p = a.phi[c]
-                self._v[k] += dv * p  # Eq. 11
+                if c < vend:
+                    self._v[k] += dv * p  # Eq. 11
                 self._w[k, a1] += dw1 * p  # Eq. 12: only the action taken
                 acc1 += dw1 * p
             self._w_sums[a1] = acc1
@@ -911,7 +919,8 @@ cdef class ActorCritic:
             for c in range(a.n):
                 k = a.rules[c]
                 p = a.phi[c]
-                self._v[k] += dv * p  # Eq. 11
+                if c < vend:
+                    self._v[k] += dv * p  # Eq. 11
                 self._w[k, a1] += dw1 * p  # Eq. 12, both directions of a combined move
                 self._w[k, a2] += dw2 * p
                 acc1 += dw1 * p

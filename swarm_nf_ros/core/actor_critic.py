@@ -97,8 +97,9 @@ class FuzzyActorCritic(_ActorCritic):
         phi = dense_activation(self.net, x)
         if len(self.net.groups) > 1:
             value, actions = 0.0, np.zeros(self.config.n_actions)
-            for group in dense_groups(self.net):
-                value += float(self.v[group] @ phi[group] / phi[group].sum())
+            for g, group in enumerate(dense_groups(self.net)):
+                if g == 0 or self.config.neighbour_rules == "additive":
+                    value += float(self.v[group] @ phi[group] / phi[group].sum())
                 actions += self.w[group].T @ phi[group] / phi[group].sum()
             return value, list(actions)
         value = float(self.v @ phi / phi.sum())

@@ -308,11 +308,32 @@ def test_an_additive_learner_saves_and_continues_identically(tmp_path):
 
 
 @pytest.mark.parametrize("change, message", [
-    ({"inputs": "position"}, "neighbour_rules: additive needs inputs: position\\+neighbour"),
-    ({"actor_normalization": "weights"}, "neighbour_rules: additive needs actor_normalization"),
+    ({"inputs": "position"}, "neighbour_rules: needs inputs: position\\+neighbour"),
+    ({"actor_normalization": "weights"}, "neighbour_rules: needs actor_normalization"),
     ({"neighbour_rules": "sum"}, "neighbour_rules: must be one of"),
 ])
 def test_neighbour_rules_are_validated(change, message):
     base = {"inputs": "position+neighbour", "neighbour_rules": "additive"}
     with pytest.raises(ConfigError, match=message):
         LearnerConfig(**{**base, **change})
+
+
+def test_an_actor_only_offset_net_leaves_the_critic_to_the_position():
+    cfg = LearnerConfig(sigma=0.5, inputs="position+neighbour", neighbour_sigma=1.5,
+                        neighbour_rules="additive-actor")
+    learner = FuzzyActorCritic(cfg, 4, np.random.default_rng(0))
+    learner.reset((1.0, 1.0, 0.0, 0.0))
+    learner.act()
+    learner.update(-5.0, (1.2, 1.0, 0.5, 0.0), False)
+    mfs = learner.net.rule_mfs
+    offset = mfs[:, 0] < 0
+    assert offset.sum() >= 1 and (learner.v[offset] == cfg.v_init).all()  # no Eq. 11 there
+    assert (learner.v[~offset] != cfg.v_init).any() and (learner.w[offset] != cfg.w_init).any()
+    for x in ((1.0, 1.0, 0.0, 0.0), (1.1, 0.9, 0.4, -0.2)):
+        dense_v, dense_a = learner.dense_value_and_actions(x)
+        assert learner.value(x) == pytest.approx(dense_v, rel=1e-12)
+        assert learner.action_values(x) == pytest.approx(dense_a, rel=1e-12)
+    position = FuzzyActorCritic(LearnerConfig(sigma=0.5), 2, np.random.default_rng(0))
+    position.reset((1.0, 1.0))
+    position.set_weights(v=learner.v[~offset])
+    assert learner.value((1.1, 0.9, 0.4, -0.2)) == pytest.approx(position.value((1.1, 0.9)))
