@@ -55,7 +55,7 @@ Coefficients = Literal["positive", "net"]
 CrashCritic = Literal["learn", "skip"]
 ActorUpdate = Literal["printed", "policy_gradient"]
 Inputs = Literal["position", "position+neighbour"]
-NeighbourRules = Literal["product", "additive", "additive-actor"]
+NeighbourRules = Literal["product", "additive", "additive-actor", "product+position"]
 BaselineAlgorithm = Literal["qlearning", "sarsa"]
 Segment = tuple[tuple[float, float], tuple[float, float]]
 
@@ -150,7 +150,9 @@ class LearnerConfig:
     same TD error (Eq. 10-12). The route is then learnt once, not once per offset cell.
     ``additive-actor``: the offset's rules carry actor weights only; the critic is V(x, y)
     (Eq. 4 over the position's rules), and the offset shapes the policy through the TD error's
-    deviation from it. Both need ``actor_normalization: firing``. See docs/departures.md."""
+    deviation from it. ``product+position``: the product rules and, beside them, rules over
+    (x, y) alone (a coarser net that every offset shares), V and A_j again the sum of the two.
+    The additive ones need ``actor_normalization: firing``. See docs/departures.md."""
     epsilon: float = 0.0
     """Exploration floor: the direction is drawn from (1 - epsilon) P_j + epsilon / m, P_j of
     Eq. 6, so no direction's probability falls below epsilon / m however the preferences go.
@@ -246,13 +248,15 @@ class LearnerConfig:
             return tuple(self.sigma if d < 2 else self.neighbour_sigma for d in range(n_inputs))
         return (self.sigma,) * n_inputs
 
-    def input_groups(self, n_inputs: int) -> tuple[int, ...]:
-        """The rule groups of the fuzzy net (sizes of consecutive input dimensions): one group
-        of all (the paper's product), or position and offset with an additive
-        ``neighbour_rules``."""
-        if self.neighbour_rules != "product" and n_inputs > 2:
-            return (2, n_inputs - 2)
-        return (n_inputs,)
+    def input_groups(self, n_inputs: int) -> tuple[tuple[int, int], ...]:
+        """The rule groups of the fuzzy net, as (start, end) ranges of input dimensions: one
+        group of all (the paper's product), or with an additive ``neighbour_rules`` the
+        position's and the offset's (or the whole input's)."""
+        if self.neighbour_rules == "product" or n_inputs <= 2:
+            return ((0, n_inputs),)
+        if self.neighbour_rules == "product+position":
+            return ((0, 2), (0, n_inputs))
+        return ((0, 2), (2, n_inputs))
 
 
 @dataclass(frozen=True)

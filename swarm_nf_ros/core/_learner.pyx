@@ -154,9 +154,10 @@ cdef class FuzzyNet:
     has width ``sigma`` unless ``sigmas`` gives one per dimension (its window radius then follows
     each width).
 
-    ``groups`` (sizes of consecutive runs of dimensions, default one group of all) makes the net
+    ``groups`` ((start, end) ranges of dimensions, default one group of all) makes the net
     additive: the rules are the product over each group's dimensions, group by group, and a rule
-    has no membership function (index -1) in the dimensions of the other groups."""
+    has no membership function (index -1) in the dimensions outside its group. Groups may
+    overlap (a coarse group over some dimensions beside a fine one over all)."""
 
     cdef readonly int n_inputs
     cdef readonly double sigma
@@ -177,15 +178,17 @@ cdef class FuzzyNet:
     cdef Py_ssize_t[::1] _table
     """Rule id of the function combination (s_0, ..., s_n-1) at sum_i s_i * stride_i."""
     cdef Py_ssize_t _tcap[MAX_INPUTS]
-    cdef Py_ssize_t _stride[MAX_INPUTS]
+    cdef Py_ssize_t _stride[MAX_INPUTS][MAX_INPUTS]
+    """Per group, each of its dimensions' stride in the group's part of the rule table."""
     cdef Py_ssize_t[:, ::1] _win_ids
     cdef double[:, ::1] _win_b
     cdef Py_ssize_t _win_n[MAX_INPUTS]
     cdef int _n_groups
     cdef int _gstart[MAX_INPUTS]
     cdef int _gend[MAX_INPUTS]
-    cdef int _group[MAX_INPUTS]
-    """The group of each dimension; group g spans dimensions _gstart[g] .. _gend[g] - 1."""
+    """Rule group g spans dimensions _gstart[g] .. _gend[g] - 1 (groups may overlap)."""
+    cdef Py_ssize_t[::1] _rule_group
+    """Rule k's group."""
     cdef Py_ssize_t _toff[MAX_INPUTS]
     """Where group g's part of the rule table starts."""
     cdef Window _scratch
@@ -197,17 +200,17 @@ cdef class FuzzyNet:
         widths = [sigma] * n_inputs if sigmas is None else [float(s) for s in sigmas]
         if len(widths) != n_inputs or not all(s > 0 for s in widths):
             raise ValueError(f"sigmas must be {n_inputs} widths > 0, got {sigmas!r}")
-        sizes = [n_inputs] if groups is None else [int(g) for g in groups]
-        if sum(sizes) != n_inputs or not all(g >= 1 for g in sizes):
-            raise ValueError(f"groups must be sizes >= 1 adding up to {n_inputs}, got {groups!r}")
-        cdef int d, g, start = 0
-        self._n_groups = len(sizes)
+        ranges = [(0, n_inputs)] if groups is None else [(int(a), int(b)) for a, b in groups]
+        covered = {d for a, b in ranges for d in range(a, b)}
+        if (not 1 <= len(ranges) <= MAX_INPUTS or len(set(ranges)) != len(ranges)
+                or not all(0 <= a < b <= n_inputs for a, b in ranges)
+                or covered != set(range(n_inputs))):
+            raise ValueError(f"groups must be distinct (start, end) ranges of dimensions covering "
+                             f"all {n_inputs}, got {groups!r}")
+        cdef int d, g
+        self._n_groups = len(ranges)
         for g in range(self._n_groups):
-            self._gstart[g] = start
-            self._gend[g] = start + sizes[g]
-            for d in range(start, start + sizes[g]):
-                self._group[d] = g
-            start += sizes[g]
+            self._gstart[g], self._gend[g] = ranges[g]
         self.n_inputs = n_inputs
         self.sigma = sigma
         self.threshold = threshold
@@ -224,11 +227,13 @@ cdef class FuzzyNet:
         self._win_b = np.empty((n_inputs, self._mf_cap))
         self._n_rules = 0
         self._rule_mfs = np.empty((64, n_inputs), dtype=np.intp)
+        self._rule_group = np.empty(64, dtype=np.intp)
         for d in range(MAX_INPUTS):
             self._count[d] = 0
             self._win_n[d] = 0
             self._tcap[d] = 1
-            self._stride[d] = 0
+            for g in range(MAX_INPUTS):
+                self._stride[g][d] = 0
         for d in range(n_inputs):
             self._tcap[d] = 8
         self._rebuild_table()
@@ -248,8 +253,9 @@ cdef class FuzzyNet:
 
     @property
     def groups(self):
-        """The number of dimensions in each rule group (one group: the paper's product net)."""
-        return [self._gend[g] - self._gstart[g] for g in range(self._n_groups)]
+        """Each rule group's (start, end) range of dimensions (one group of all: the paper's
+        product net)."""
+        return [(self._gstart[g], self._gend[g]) for g in range(self._n_groups)]
 
     @property
     def n_rules(self):
@@ -302,14 +308,15 @@ cdef class FuzzyNet:
         product = k == 0 or (
             bool((mfs < np.asarray(counts)).all()) and len(np.unique(mfs, axis=0)) == k)
         rows = 0
+        group_of = np.full(k, -1, dtype=np.intp)
         for g in range(self._n_groups):
             inside = np.zeros(self.n_inputs, dtype=bool)
             inside[self._gstart[g]:self._gend[g]] = True
-            mine = (mfs[:, inside] >= 0).all(axis=1) if k else np.zeros(0, dtype=bool)
+            mine = (mfs[:, inside] >= 0).all(axis=1) & (mfs[:, ~inside] == -1).all(axis=1)
             size = int(mine.sum())
             expected = math.prod(counts[self._gstart[g]:self._gend[g]])
-            product = product and (size == expected or k == 0) and (
-                size == 0 or bool((mfs[mine][:, ~inside] == -1).all()))
+            product = product and (size == expected or k == 0)
+            group_of[mine] = g
             rows += size
         if not product or rows != k:
             raise ValueError("rule table is not the Cartesian product of the membership functions"
@@ -325,6 +332,7 @@ cdef class FuzzyNet:
         self._n_rules = 0
         self._reserve_rules(k)
         np.asarray(self._rule_mfs)[:k] = mfs
+        np.asarray(self._rule_group)[:k] = group_of
         self._n_rules = k
         for d in range(self.n_inputs):
             self._tcap[d] = 8
@@ -350,7 +358,7 @@ cdef class FuzzyNet:
             self._toff[g] = offset
             s = 1
             for d in range(self._gend[g] - 1, self._gstart[g] - 1, -1):
-                self._stride[d] = s
+                self._stride[g][d] = s
                 s *= self._tcap[d]
             offset += s
 
@@ -365,12 +373,10 @@ cdef class FuzzyNet:
         self._table = np.full(size, -1, dtype=np.intp)
         self._set_strides()
         for k in range(self._n_rules):
-            g = 0
-            while self._rule_mfs[k, self._gstart[g]] < 0:
-                g += 1
+            g = self._rule_group[k]
             flat = self._toff[g]
             for d in range(self._gstart[g], self._gend[g]):
-                flat += self._rule_mfs[k, d] * self._stride[d]
+                flat += self._rule_mfs[k, d] * self._stride[g][d]
             self._table[flat] = k
         return 0
 
@@ -400,7 +406,9 @@ cdef class FuzzyNet:
             cap *= 2
         mfs = np.empty((cap, self.n_inputs), dtype=np.intp)
         mfs[:self._n_rules] = self._rule_mfs[:self._n_rules]
-        self._rule_mfs = mfs
+        groups = np.empty(cap, dtype=np.intp)
+        groups[:self._n_rules] = self._rule_group[:self._n_rules]
+        self._rule_mfs, self._rule_group = mfs, groups
         return 0
 
     cdef double _window(self, int dim, double xi) noexcept:
@@ -442,38 +450,45 @@ cdef class FuzzyNet:
             while self._tcap[dim] < self._count[dim]:
                 self._tcap[dim] *= 2
             self._rebuild_table()
-        cdef Py_ssize_t created = 1
-        cdef int d, g = self._group[dim], lo = self._gstart[g], hi = self._gend[g]
-        for d in range(lo, hi):
-            if d != dim:
-                created *= self._count[d]
-        if created == 0:
-            return 0
-        self._reserve_rules(self._n_rules + created)
+        cdef Py_ssize_t created, total = 0
         cdef Py_ssize_t idx[MAX_INPUTS]
         cdef Py_ssize_t c, flat, k
-        for d in range(self.n_inputs):
-            idx[d] = 0 if lo <= d < hi else -1
-        idx[dim] = mf
-        for c in range(created):
-            k = self._n_rules
-            flat = self._toff[g]
-            for d in range(self.n_inputs):
-                self._rule_mfs[k, d] = idx[d]
+        cdef int d, g, lo, hi
+        for g in range(self._n_groups):  # the groups with ``dim``, in order
+            lo, hi = self._gstart[g], self._gend[g]
+            if not lo <= dim < hi:
+                continue
+            created = 1
             for d in range(lo, hi):
-                flat += idx[d] * self._stride[d]
-            self._table[flat] = k
-            self._n_rules = k + 1
-            # the next combination: the last dimension fastest, ``dim`` held at mf
-            d = hi - 1
-            while d >= lo:
                 if d != dim:
-                    idx[d] += 1
-                    if idx[d] < self._count[d]:
-                        break
-                    idx[d] = 0
-                d -= 1
-        return created
+                    created *= self._count[d]
+            if created == 0:
+                continue
+            self._reserve_rules(self._n_rules + created)
+            for d in range(self.n_inputs):
+                idx[d] = 0 if lo <= d < hi else -1
+            idx[dim] = mf
+            for c in range(created):
+                k = self._n_rules
+                flat = self._toff[g]
+                for d in range(self.n_inputs):
+                    self._rule_mfs[k, d] = idx[d]
+                for d in range(lo, hi):
+                    flat += idx[d] * self._stride[g][d]
+                self._table[flat] = k
+                self._rule_group[k] = g
+                self._n_rules = k + 1
+                # the next combination: the last dimension fastest, ``dim`` held at mf
+                d = hi - 1
+                while d >= lo:
+                    if d != dim:
+                        idx[d] += 1
+                        if idx[d] < self._count[d]:
+                            break
+                        idx[d] = 0
+                    d -= 1
+            total += created
+        return total
 
     cdef Py_ssize_t _evaluate(self, const double* x, bint grow, Window out) except -1:
         """Step 2-3 (with ``grow``: Eq. 3 first) and the activation of ``x`` (Eq. 1, 2) into
@@ -514,10 +529,10 @@ cdef class FuzzyNet:
             part_sum = 0.0
             while c < end:
                 p = self._win_b[lo, idx[lo]]
-                flat = self._toff[g] + self._win_ids[lo, idx[lo]] * self._stride[lo]
+                flat = self._toff[g] + self._win_ids[lo, idx[lo]] * self._stride[g][lo]
                 for d in range(lo + 1, hi):
                     p *= self._win_b[d, idx[d]]  # Eq. 2
-                    flat += self._win_ids[d, idx[d]] * self._stride[d]
+                    flat += self._win_ids[d, idx[d]] * self._stride[g][d]
                 out.rules[c] = self._table[flat]
                 out.phi[c] = p
                 part_sum += p

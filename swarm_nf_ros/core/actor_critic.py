@@ -98,7 +98,7 @@ class FuzzyActorCritic(_ActorCritic):
         if len(self.net.groups) > 1:
             value, actions = 0.0, np.zeros(self.config.n_actions)
             for g, group in enumerate(dense_groups(self.net)):
-                if g == 0 or self.config.neighbour_rules == "additive":
+                if g == 0 or self.config.neighbour_rules != "additive-actor":
                     value += float(self.v[group] @ phi[group] / phi[group].sum())
                 actions += self.w[group].T @ phi[group] / phi[group].sum()
             return value, list(actions)

@@ -4,7 +4,7 @@ Each input dimension i has a growing list of Gaussian membership functions B_i^s
 width sigma. Rules are the Cartesian product of the per-dimension functions, so a net with L_i
 functions in dimension i has K = prod_i L_i rules, and a rule's fitness is the product of its
 memberships (Eq. 2). An additive net (``groups``) is the same within each group of dimensions:
-its rules are the product over each group's functions, group by group. The arithmetic is compiled (``_learner.pyx``, class ``FuzzyNet``); this
+its rules are the product over each group's functions, group by group (groups may overlap). The arithmetic is compiled (``_learner.pyx``, class ``FuzzyNet``); this
 module documents it and keeps a naive numpy evaluation of every rule as the reference.
 
 The window. Evaluating all K rules would make every step cost O(K). It need not: only the
@@ -67,8 +67,9 @@ def dense_activation(net: FuzzyNet, x: Sequence[float]) -> npt.NDArray[np.float6
 def dense_groups(net: FuzzyNet) -> list[npt.NDArray[np.bool_]]:
     """For each rule group of ``net`` (one unless it is additive), which rules belong to it."""
     mfs = net.rule_mfs
-    out, start = [], 0
-    for size in net.groups:
-        out.append(mfs[:, start] >= 0)
-        start += size
+    out = []
+    for start, end in net.groups:
+        inside = np.zeros(net.n_inputs, dtype=bool)
+        inside[start:end] = True
+        out.append((mfs[:, inside] >= 0).all(axis=1) & (mfs[:, ~inside] == -1).all(axis=1))
     return out

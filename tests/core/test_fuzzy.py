@@ -142,8 +142,8 @@ def test_a_wide_neighbour_offset_makes_few_functions_and_the_window_stays_exact(
 
 
 def test_an_additive_net_makes_rules_within_each_group_only():
-    net = FuzzyNet(4, sigma=0.5, threshold=0.4, groups=[2, 2])
-    assert net.groups == [2, 2]
+    net = FuzzyNet(4, sigma=0.5, threshold=0.4, groups=[(0, 2), (2, 4)])
+    assert net.groups == [(0, 2), (2, 4)]
     assert net.grow([0.0, 0.0, 0.0, 0.0]) == 2  # one rule over (x, y), one over (dx, dy)
     assert net.grow([2.0, 0.0, 0.0, 0.0]) == 1  # a new x function: one more position rule
     assert net.grow([2.0, 2.0, 2.0, 0.0]) == 2 + 1  # a new y function: 2 rules; dx: 1
@@ -156,15 +156,15 @@ def test_an_additive_net_makes_rules_within_each_group_only():
     assert a.group_ends == (4, 6) and a.group_sums[0] + a.group_sums[1] == pytest.approx(a.phi_sum)
     phi = dense_activation(net, [1.0, 1.0, 1.0, 0.0])
     assert sorted(a.phi) == pytest.approx(sorted(phi), abs=1e-15)
-    with pytest.raises(ValueError, match="groups must be sizes >= 1 adding up to 4"):
-        FuzzyNet(4, sigma=0.5, threshold=0.4, groups=[2, 1])
+    with pytest.raises(ValueError, match=r"groups must be distinct \(start, end\) ranges"):
+        FuzzyNet(4, sigma=0.5, threshold=0.4, groups=[(0, 2), (2, 3)])
 
 
 def test_an_additive_net_restores_and_rejects_a_table_that_mixes_groups():
-    net = FuzzyNet(4, sigma=0.5, threshold=0.4, groups=[2, 2])
+    net = FuzzyNet(4, sigma=0.5, threshold=0.4, groups=[(0, 2), (2, 4)])
     for x in ([0.0, 0.0, 0.0, 0.0], [2.0, 1.0, -1.5, 1.5], [4.0, 2.0, 1.5, -1.5]):
         net.grow(x)
-    copy = FuzzyNet(4, sigma=0.5, threshold=0.4, groups=[2, 2])
+    copy = FuzzyNet(4, sigma=0.5, threshold=0.4, groups=[(0, 2), (2, 4)])
     copy.restore(net.centres, net.rule_mfs)
     assert np.array_equal(copy.rule_mfs, net.rule_mfs)
     x = [1.0, 1.0, 0.5, -0.5]
@@ -180,7 +180,7 @@ def test_an_additive_net_restores_and_rejects_a_table_that_mixes_groups():
 def test_an_additive_learner_adds_the_two_nets_and_the_window_stays_exact():
     cfg = LearnerConfig(sigma=0.5, inputs="position+neighbour", neighbour_sigma=1.5,
                         neighbour_rules="additive")
-    assert cfg.input_groups(4) == (2, 2) and LearnerConfig().input_groups(2) == (2,)
+    assert cfg.input_groups(4) == ((0, 2), (2, 4)) and LearnerConfig().input_groups(2) == ((0, 2),)
     learner = FuzzyActorCritic(cfg, 4, np.random.default_rng(0))
     rng = np.random.default_rng(5)
     points = np.column_stack([rng.uniform(0, 10, (300, 2)), rng.uniform(-3, 3, (300, 2))])
@@ -202,3 +202,27 @@ def test_an_additive_learner_adds_the_two_nets_and_the_window_stays_exact():
     by_hand = (sum(v[k] * p for k, p in zip(a.rules[:end0], a.phi[:end0])) / sum0
                + sum(v[k] * p for k, p in zip(a.rules[end0:], a.phi[end0:])) / sum1)
     assert learner.value(points[0]) == pytest.approx(by_hand, rel=1e-12)
+
+
+def test_overlapping_groups_add_a_position_net_beside_the_product():
+    cfg = LearnerConfig(sigma=0.5, inputs="position+neighbour", neighbour_sigma=1.5,
+                        neighbour_rules="product+position")
+    assert cfg.input_groups(4) == ((0, 2), (0, 4))
+    learner = FuzzyActorCritic(cfg, 4, np.random.default_rng(0))
+    rng = np.random.default_rng(6)
+    points = np.column_stack([rng.uniform(0, 6, (200, 2)), rng.uniform(-3, 3, (200, 2))])
+    for x in points:
+        learner.reset(x)
+    c = learner.net.mf_counts
+    assert learner.net.n_rules == c[0] * c[1] + c[0] * c[1] * c[2] * c[3]
+    learner.set_weights(v=rng.uniform(-100, 100, learner.net.n_rules),
+                        w=rng.uniform(-50, 50, (learner.net.n_rules, 4)))
+    for x in points[:40]:
+        dense_v, dense_a = learner.dense_value_and_actions(x)
+        assert abs(learner.value(x) - dense_v) <= 1e-12 * max(1.0, abs(dense_v))
+        for a, d in zip(learner.action_values(x), dense_a):
+            assert abs(a - d) <= 1e-12 * max(1.0, abs(d))
+    copy = FuzzyNet(4, sigma=0.5, threshold=0.4, sigmas=cfg.input_sigmas(4),
+                    groups=cfg.input_groups(4))
+    copy.restore(learner.net.centres, learner.net.rule_mfs)
+    assert copy.activation(points[3]) == learner.net.activation(points[3])
