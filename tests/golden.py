@@ -65,6 +65,10 @@ CASES = (
     Case("continuous-pg-weights", "paper-II-individual", 30,
          (*_CONTINUOUS_BEFORE, "learner.actor_update=policy_gradient",
           "learner.actor_normalization=weights"), seed=5),
+    Case("rules-product-position", "paper-II-swarm", 10,
+         ("learner.neighbour_rules=product+position",), seed=8),
+    Case("rules-additive-actor", "paper-II-swarm", 10,
+         ("learner.neighbour_rules=additive-actor",), seed=9),
 )
 
 
