@@ -55,7 +55,9 @@ Coefficients = Literal["positive", "net"]
 CrashCritic = Literal["learn", "skip"]
 ActorUpdate = Literal["printed", "policy_gradient"]
 Inputs = Literal["position", "position+neighbour"]
-NeighbourRules = Literal["product", "additive", "additive-actor", "product+position"]
+NeighbourRules = Literal[
+    "product", "additive", "additive-actor", "product+position", "position-critic"
+]
 BaselineAlgorithm = Literal["qlearning", "sarsa"]
 Segment = tuple[tuple[float, float], tuple[float, float]]
 
@@ -152,7 +154,9 @@ class LearnerConfig:
     (Eq. 4 over the position's rules), and the offset shapes the policy through the TD error's
     deviation from it. ``product+position``: the product rules and, beside them, rules over
     (x, y) alone (a coarser net that every offset shares), V and A_j again the sum of the two.
-    The additive ones need ``actor_normalization: firing``. See docs/departures.md."""
+    ``position-critic``: the same two groups, the critic V(x, y) on the position's rules and the
+    actor on the product's. The additive ones need ``actor_normalization: firing``. See
+    docs/departures.md."""
     epsilon: float = 0.0
     """Exploration floor: the direction is drawn from (1 - epsilon) P_j + epsilon / m, P_j of
     Eq. 6, so no direction's probability falls below epsilon / m however the preferences go.
@@ -254,9 +258,19 @@ class LearnerConfig:
         position's and the offset's (or the whole input's)."""
         if self.neighbour_rules == "product" or n_inputs <= 2:
             return ((0, n_inputs),)
-        if self.neighbour_rules == "product+position":
+        if self.neighbour_rules in ("product+position", "position-critic"):
             return ((0, 2), (0, n_inputs))
         return ((0, 2), (2, n_inputs))
+
+    def rule_roles(self, n_inputs: int) -> tuple[tuple[bool, bool], ...]:
+        """For each group of :meth:`input_groups`, whether its rules carry the critic (Eq. 4, 11)
+        and the actor (Eq. 5, 12)."""
+        groups = self.input_groups(n_inputs)
+        if len(groups) == 1 or self.neighbour_rules in ("additive", "product+position"):
+            return ((True, True),) * len(groups)
+        if self.neighbour_rules == "additive-actor":
+            return ((True, True), (False, True))
+        return ((True, False), (False, True))
 
 
 @dataclass(frozen=True)

@@ -572,8 +572,9 @@ cdef class ActorCritic:
     cdef double[::1] _fired
     """Per rule, its fitness summed over this trial's decisions so far (``repeat_heat``)."""
     cdef bint _bounded, _firing, _policy_gradient, _combined, _net, _skip_still
-    cdef int _valued
-    """How many rule groups carry the critic (the rest only the actor): all, or the first."""
+    cdef bint _critic_in[MAX_INPUTS]
+    cdef bint _actor_in[MAX_INPUTS]
+    """Whether rule group g carries critic weights (Eq. 4, 11) and actor weights (Eq. 5, 12)."""
     cdef double[::1] _v
     cdef double[:, ::1] _w
     cdef double _w_sums[N_ACTIONS]
@@ -596,7 +597,9 @@ cdef class ActorCritic:
                             config.input_sigmas(n_inputs), config.input_groups(n_inputs))
         if self.net._n_groups > 1 and config.actor_normalization != "firing":
             raise ValueError("an additive net needs actor_normalization: firing")
-        self._valued = 1 if config.neighbour_rules == "additive-actor" else self.net._n_groups
+        cdef int g
+        for g, (critic, actor) in enumerate(config.rule_roles(n_inputs)):
+            self._critic_in[g], self._actor_in[g] = critic, actor
         self.learning = True
         self._v_init = config.v_init
         self._w_init = config.w_init
@@ -681,7 +684,7 @@ cdef class ActorCritic:
 
     cdef double _value(self, Window a) noexcept:
         """Eq. 4: V(x) = sum_k v_k phi_k / sum_k phi_k; an additive net's V is the sum of its
-        groups' Eq. 4, each over its own rules (of the groups that carry the critic)."""
+        groups' Eq. 4 (of the groups that carry the critic), each over its own rules."""
         cdef double total = 0.0, out = 0.0
         cdef Py_ssize_t c, start = 0
         cdef int g
@@ -689,23 +692,28 @@ cdef class ActorCritic:
             for c in range(a.n):
                 total += self._v[a.rules[c]] * a.phi[c]
             return total / a.phi_sum
-        for g in range(self._valued):
-            total = 0.0
-            for c in range(start, a.group_end[g]):
-                total += self._v[a.rules[c]] * a.phi[c]
-            out += total / a.group_sum[g]
+        for g in range(a.n_groups):
+            if self._critic_in[g]:
+                total = 0.0
+                for c in range(start, a.group_end[g]):
+                    total += self._v[a.rules[c]] * a.phi[c]
+                out += total / a.group_sum[g]
             start = a.group_end[g]
         return out
 
     cdef void _action_values(self, Window a, double* values) noexcept:
         """Eq. 5: A_j(x) = sum_k w_kj phi_k / (sum_k phi_k, or as printed sum_k w_kj); an
-        additive net's A_j is the sum of its groups' (firing-normalised) Eq. 5."""
+        additive net's A_j is the sum of its groups' (firing-normalised) Eq. 5, of the groups
+        that carry the actor."""
         cdef double n0 = 0.0, n1 = 0.0, n2 = 0.0, n3 = 0.0, p, s
         cdef Py_ssize_t c, k, start = 0
         cdef int j, g
         if a.n_groups > 1:
             values[0] = values[1] = values[2] = values[3] = 0.0
             for g in range(a.n_groups):
+                if not self._actor_in[g]:
+                    start = a.group_end[g]
+                    continue
                 n0 = n1 = n2 = n3 = 0.0
                 for c in range(start, a.group_end[g]):
                     k = a.rules[c]
@@ -898,15 +906,36 @@ cdef class ActorCritic:
         cdef Py_ssize_t c, k
         cdef double p, old, y, acc1, acc2, dw
         cdef int act
-        # Eq. 11 only for the rules of the groups that carry the critic (all but with
-        # ``neighbour_rules: additive-actor``)
-        cdef Py_ssize_t vend = a.n if self._valued >= a.n_groups else a.group_end[self._valued - 1]
+        cdef Py_ssize_t start = 0
+        cdef int g
+        if a.n_groups > 1:  # an additive net: each group's rules learn what their group carries
+            for g in range(a.n_groups):
+                for c in range(start, a.group_end[g]):
+                    k = a.rules[c]
+                    p = a.phi[c]
+                    if self._critic_in[g]:
+                        self._v[k] += dv * p  # Eq. 11
+                    if not self._actor_in[g]:
+                        continue
+                    for i in range(self._credit_n):  # Eq. 12
+                        act = self._credit_a[i]
+                        dw = dw1 if i == 0 else dw2
+                        old = self._w[k, act]
+                        y = old + dw * p
+                        if self._bounded:
+                            if not (y > -self._bound):
+                                y = -self._bound
+                            if not (y < self._bound):
+                                y = self._bound
+                        self._w[k, act] = y
+                        self._w_sums[act] += y - old
+                start = a.group_end[g]
+            return
         if self._bounded:
             for c in range(a.n):
                 k = a.rules[c]
                 p = a.phi[c]
-                if c < vend:
-                    self._v[k] += dv * p  # Eq. 11
+                self._v[k] += dv * p  # Eq. 11
                 for i in range(self._credit_n):  # Eq. 12, bounded: w_kj stays in [-b, b]
                     act = self._credit_a[i]
                     dw = dw1 if i == 0 else dw2
@@ -923,8 +952,7 @@ cdef class ActorCritic:
             for c in range(a.n):
                 k = a.rules[c]
                 p = a.phi[c]
-                if c < vend:
-                    self._v[k] += dv * p  # Eq. 11
+                self._v[k] += dv * p  # Eq. 11
                 self._w[k, a1] += dw1 * p  # Eq. 12: only the action taken
                 acc1 += dw1 * p
             self._w_sums[a1] = acc1
@@ -934,8 +962,7 @@ cdef class ActorCritic:
             for c in range(a.n):
                 k = a.rules[c]
                 p = a.phi[c]
-                if c < vend:
-                    self._v[k] += dv * p  # Eq. 11
+                self._v[k] += dv * p  # Eq. 11
                 self._w[k, a1] += dw1 * p  # Eq. 12, both directions of a combined move
                 self._w[k, a2] += dw2 * p
                 acc1 += dw1 * p

@@ -97,10 +97,12 @@ class FuzzyActorCritic(_ActorCritic):
         phi = dense_activation(self.net, x)
         if len(self.net.groups) > 1:
             value, actions = 0.0, np.zeros(self.config.n_actions)
-            for g, group in enumerate(dense_groups(self.net)):
-                if g == 0 or self.config.neighbour_rules != "additive-actor":
+            roles = self.config.rule_roles(self.net.n_inputs)
+            for group, (critic, actor) in zip(dense_groups(self.net), roles):
+                if critic:
                     value += float(self.v[group] @ phi[group] / phi[group].sum())
-                actions += self.w[group].T @ phi[group] / phi[group].sum()
+                if actor:
+                    actions += self.w[group].T @ phi[group] / phi[group].sum()
             return value, list(actions)
         value = float(self.v @ phi / phi.sum())
         num = self.w.T @ phi
