@@ -56,7 +56,8 @@ CrashCritic = Literal["learn", "skip"]
 ActorUpdate = Literal["printed", "policy_gradient"]
 Inputs = Literal["position", "position+neighbour"]
 NeighbourRules = Literal[
-    "product", "additive", "additive-actor", "product+position", "position-critic"
+    "product", "additive", "additive-actor", "product+position", "position-critic",
+    "product+position-critic",
 ]
 BaselineAlgorithm = Literal["qlearning", "sarsa"]
 Segment = tuple[tuple[float, float], tuple[float, float]]
@@ -155,7 +156,8 @@ class LearnerConfig:
     deviation from it. ``product+position``: the product rules and, beside them, rules over
     (x, y) alone (a coarser net that every offset shares), V and A_j again the sum of the two.
     ``position-critic``: the same two groups, the critic V(x, y) on the position's rules and the
-    actor on the product's. The additive ones need ``actor_normalization: firing``. See
+    actor on the product's. ``product+position-critic``: the critic on both groups (V the sum of
+    the two) and the actor on the product's alone. The additive ones need ``actor_normalization: firing``. See
     docs/departures.md."""
     epsilon: float = 0.0
     """Exploration floor: the direction is drawn from (1 - epsilon) P_j + epsilon / m, P_j of
@@ -258,7 +260,9 @@ class LearnerConfig:
         position's and the offset's (or the whole input's)."""
         if self.neighbour_rules == "product" or n_inputs <= 2:
             return ((0, n_inputs),)
-        if self.neighbour_rules in ("product+position", "position-critic"):
+        if self.neighbour_rules in (
+            "product+position", "position-critic", "product+position-critic"
+        ):
             return ((0, 2), (0, n_inputs))
         return ((0, 2), (2, n_inputs))
 
@@ -270,6 +274,8 @@ class LearnerConfig:
             return ((True, True),) * len(groups)
         if self.neighbour_rules == "additive-actor":
             return ((True, True), (False, True))
+        if self.neighbour_rules == "product+position-critic":
+            return ((True, False), (True, True))
         return ((True, False), (False, True))
 
 

@@ -339,10 +339,14 @@ def test_an_actor_only_offset_net_leaves_the_critic_to_the_position():
     assert learner.value((1.1, 0.9, 0.4, -0.2)) == pytest.approx(position.value((1.1, 0.9)))
 
 
-def test_a_position_critic_values_the_position_and_acts_on_the_product():
+@pytest.mark.parametrize("rules, roles", [
+    ("position-critic", ((True, False), (False, True))),
+    ("product+position-critic", ((True, False), (True, True))),
+])
+def test_a_position_critic_values_the_position_and_acts_on_the_product(rules, roles):
     cfg = LearnerConfig(sigma=0.5, inputs="position+neighbour", neighbour_sigma=1.5,
-                        neighbour_rules="position-critic", actions="combined")
-    assert cfg.rule_roles(4) == ((True, False), (False, True))
+                        neighbour_rules=rules, actions="combined")
+    assert cfg.rule_roles(4) == roles
     learner = FuzzyActorCritic(cfg, 4, np.random.default_rng(1))
     x = (1.0, 1.0, 0.0, 0.0)
     learner.reset(x)
@@ -353,8 +357,10 @@ def test_a_position_critic_values_the_position_and_acts_on_the_product():
     mfs = learner.net.rule_mfs
     position = (mfs[:, 2:] == -1).all(axis=1)
     assert position.any() and (~position).any()
-    assert (learner.w[position] == cfg.w_init).all() and (learner.v[~position] == cfg.v_init).all()
+    assert (learner.w[position] == cfg.w_init).all()  # the position's rules: no actor
     assert (learner.v[position] != cfg.v_init).any() and (learner.w[~position] != cfg.w_init).any()
+    product_critic = roles[1][0]
+    assert (learner.v[~position] != cfg.v_init).any() == product_critic
     for point in ((1.5, 1.0, 0.3, -1.0), (2.0, 1.2, 0.1, -1.5)):
         dense_v, dense_a = learner.dense_value_and_actions(point)
         assert learner.value(point) == pytest.approx(dense_v, rel=1e-12)
