@@ -95,10 +95,16 @@ _II_SWARM_OPEN = RewardConfig(
 r_a-swarm out of it, only on a step into a unit square not visited in the trial
 (``swarm_rule: new_cell``), at +-0.5 (departure 17; the screen in docs/section32.md), in the
 open square and, with the partner's offset as input, in the maze."""
-TABLE_II_NEIGHBOUR = replace(TABLE_II, inputs="position+neighbour", neighbour_sigma=1.5)
+TABLE_II_NEIGHBOUR = replace(
+    TABLE_II, inputs="position+neighbour", neighbour_sigma=1.0,
+    neighbour_rules="product+position-critic", v_init=50.0,
+)
 """The maze's swarm learner: Table II's with the offset to the partner as two more inputs, their
-membership functions 1.5 wide (departure 22). With the position alone, no swarm term kept the
-pair in formation through the maze without trapping runs (departure 17)."""
+membership functions 1.0 wide (departure 22). The product rules over all four inputs carry the
+actor and half the critic; rules over the position alone carry the other half, so the value of
+a place is learnt once for every offset (departure 23). v_init 50 in each half keeps the initial
+V at 100. With the position alone, no swarm term kept the pair in formation through the maze
+without trapping runs (departure 17)."""
 
 
 def _build() -> dict[str, ScenarioConfig]:

@@ -44,17 +44,26 @@ _SWARM_BEFORE = (
     "rewards.a_swarm_distance=true",
 )
 
+# paper-II-swarm's learner with the position alone as its input (before departures 22 and 23).
+_POSITION_ONLY = ("learner.inputs=position", "learner.neighbour_rules=product")
+
+# paper-II-swarm's learner before departure 23 (the offset's functions 1.5 wide, v_init 100).
+_SIGMA_15 = ("learner.neighbour_sigma=1.5", "learner.v_init=100")
+
 CASES = (
     Case("paper-a", "paper-a", 300),
     Case("paper-b-swarm", "paper-b-swarm", 300, ("world.max_steps=2000",)),
     Case("paper-I-individual", "paper-I-individual", 100, _CONTINUOUS_BEFORE),
     Case("paper-II-swarm", "paper-II-swarm", 100,
-         (*_CONTINUOUS_BEFORE, *_SWARM_BEFORE, "learner.inputs=position")),
-    # The Section 3.2 presets (paper-II-swarm as it was with the position alone, and as it is
-    # now), and the progress rule.
+         (*_CONTINUOUS_BEFORE, *_SWARM_BEFORE, *_POSITION_ONLY)),
+    # The Section 3.2 presets (paper-II-swarm as it was with the position alone, with the
+    # offset in product rules, and as it is now), and the progress rule.
     Case("paper-II-swarm-new-cell", "paper-II-swarm", 40,
-         ("learner.inputs=position", "rewards.r_swarm=0.3", "rewards.r_a_swarm=-0.3")),
-    Case("paper-II-swarm-neighbour", "paper-II-swarm", 20, seed=7),
+         (*_POSITION_ONLY, "learner.v_init=100", "rewards.r_swarm=0.3",
+          "rewards.r_a_swarm=-0.3")),
+    Case("paper-II-swarm-neighbour", "paper-II-swarm", 20,
+         ("learner.neighbour_rules=product", *_SIGMA_15), seed=7),
+    Case("paper-II-swarm-rules", "paper-II-swarm", 20, seed=7),
     Case("progress-rule", "paper-I-swarm", 40, ("rewards.swarm_rule=progress",), seed=6),
     # The variants the presets do not use, each on a short run.
     Case("neighbour-inputs", "paper-b-swarm", 20,
@@ -66,9 +75,9 @@ CASES = (
          (*_CONTINUOUS_BEFORE, "learner.actor_update=policy_gradient",
           "learner.actor_normalization=weights"), seed=5),
     Case("rules-product-position", "paper-II-swarm", 10,
-         ("learner.neighbour_rules=product+position",), seed=8),
+         ("learner.neighbour_rules=product+position", *_SIGMA_15), seed=8),
     Case("rules-additive-actor", "paper-II-swarm", 10,
-         ("learner.neighbour_rules=additive-actor",), seed=9),
+         ("learner.neighbour_rules=additive-actor", *_SIGMA_15), seed=9),
 )
 
 
