@@ -16,7 +16,7 @@ CASES = [
     ("paper-b-swarm", ["world.max_steps=800", "learner.inputs=position+neighbour",
                        "world.starts=[[24, 27], [27, 24]]"]),
     ("paper-I-swarm", ["world.max_steps=800", "world.starts=[[28, 28], [29, 28]]"]),
-    ("paper-II-swarm", ["world.max_steps=800", "world.starts=[[28, 30], [29, 30]]"]),
+    ("paper-II-swarm", ["world.max_steps=800", "world.starts=[[32, 33], [33, 33]]"]),
     ("paper-II-individual", ["world.max_steps=800", "learner.actions=discrete",
                              "world.starts=[[28, 30], [29, 30]]"]),
 ]
