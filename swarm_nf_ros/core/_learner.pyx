@@ -701,39 +701,40 @@ cdef class ActorCritic:
             start = a.group_end[g]
         return out
 
-    cdef void _action_values(self, Window a, double* values) noexcept:
-        """Eq. 5: A_j(x) = sum_k w_kj phi_k / (sum_k phi_k, or as printed sum_k w_kj); an
-        additive net's A_j is the sum of its groups' (firing-normalised) Eq. 5, of the groups
-        that carry the actor."""
-        cdef double n0 = 0.0, n1 = 0.0, n2 = 0.0, n3 = 0.0, p, s
-        cdef Py_ssize_t c, k, start = 0
-        cdef int j, g
-        if a.n_groups > 1:
-            values[0] = values[1] = values[2] = values[3] = 0.0
-            for g in range(a.n_groups):
-                if not self._actor_in[g]:
-                    start = a.group_end[g]
-                    continue
-                n0 = n1 = n2 = n3 = 0.0
-                for c in range(start, a.group_end[g]):
-                    k = a.rules[c]
-                    p = a.phi[c]
-                    n0 += self._w[k, 0] * p
-                    n1 += self._w[k, 1] * p
-                    n2 += self._w[k, 2] * p
-                    n3 += self._w[k, 3] * p
-                s = a.group_sum[g]
-                values[0] += n0 / s; values[1] += n1 / s; values[2] += n2 / s; values[3] += n3 / s
-                start = a.group_end[g]
-            return
-        for c in range(a.n):
+    cdef inline void _weighted_sums(self, Window a, Py_ssize_t start, Py_ssize_t end,
+                                    double* out) noexcept:
+        """sum_k w_kj phi_k for each j over the window's entries start .. end - 1 (Eq. 5's
+        numerators)."""
+        cdef double n0 = 0.0, n1 = 0.0, n2 = 0.0, n3 = 0.0, p
+        cdef Py_ssize_t c, k
+        for c in range(start, end):
             k = a.rules[c]
             p = a.phi[c]
             n0 += self._w[k, 0] * p
             n1 += self._w[k, 1] * p
             n2 += self._w[k, 2] * p
             n3 += self._w[k, 3] * p
-        values[0] = n0; values[1] = n1; values[2] = n2; values[3] = n3
+        out[0] = n0; out[1] = n1; out[2] = n2; out[3] = n3
+
+    cdef void _action_values(self, Window a, double* values) noexcept:
+        """Eq. 5: A_j(x) = sum_k w_kj phi_k / (sum_k phi_k, or as printed sum_k w_kj); an
+        additive net's A_j is the sum of its groups' (firing-normalised) Eq. 5, of the groups
+        that carry the actor."""
+        cdef double part[N_ACTIONS]
+        cdef double s
+        cdef Py_ssize_t start = 0
+        cdef int j, g
+        if a.n_groups > 1:
+            values[0] = values[1] = values[2] = values[3] = 0.0
+            for g in range(a.n_groups):
+                if self._actor_in[g]:
+                    self._weighted_sums(a, start, a.group_end[g], part)
+                    s = a.group_sum[g]
+                    for j in range(N_ACTIONS):
+                        values[j] += part[j] / s
+                start = a.group_end[g]
+            return
+        self._weighted_sums(a, 0, a.n, values)
         if self._firing:
             for j in range(N_ACTIONS):
                 values[j] = values[j] / a.phi_sum

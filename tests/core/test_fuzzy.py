@@ -121,6 +121,17 @@ def test_each_dimension_can_have_its_own_width():
         FuzzyNet(2, sigma=0.5, threshold=0.4, sigmas=[0.5])
 
 
+def _assert_window_is_dense(learner, rng, points):
+    """With random weights, V and A_j at each point equal the dense sum over every rule."""
+    learner.set_weights(v=rng.uniform(-100, 100, learner.net.n_rules),
+                        w=rng.uniform(-50, 50, (learner.net.n_rules, 4)))
+    for x in points:
+        dense_v, dense_a = learner.dense_value_and_actions(x)
+        assert abs(learner.value(x) - dense_v) <= 1e-12 * max(1.0, abs(dense_v))
+        for a, d in zip(learner.action_values(x), dense_a):
+            assert abs(a - d) <= 1e-12 * max(1.0, abs(d))
+
+
 def test_a_wide_neighbour_offset_makes_few_functions_and_the_window_stays_exact():
     cfg = LearnerConfig(sigma=0.5, inputs="position+neighbour", neighbour_sigma=1.5)
     assert cfg.input_sigmas(4) == (0.5, 0.5, 1.5, 1.5)
@@ -132,13 +143,7 @@ def test_a_wide_neighbour_offset_makes_few_functions_and_the_window_stays_exact(
         learner.reset(x)
     counts = learner.net.mf_counts
     assert counts[2] <= 4 and counts[3] <= 4 and counts[0] >= 10, counts
-    learner.set_weights(v=rng.uniform(-100, 100, learner.net.n_rules),
-                        w=rng.uniform(-50, 50, (learner.net.n_rules, 4)))
-    for x in points[:50]:
-        dense_v, dense_a = learner.dense_value_and_actions(x)
-        assert abs(learner.value(x) - dense_v) <= 1e-12 * max(1.0, abs(dense_v))
-        for a, d in zip(learner.action_values(x), dense_a):
-            assert abs(a - d) <= 1e-12 * max(1.0, abs(d))
+    _assert_window_is_dense(learner, rng, points[:50])
 
 
 def test_an_additive_net_makes_rules_within_each_group_only():
@@ -188,13 +193,7 @@ def test_an_additive_learner_adds_the_two_nets_and_the_window_stays_exact():
         learner.reset(x)
     counts = learner.net.mf_counts
     assert learner.net.n_rules == counts[0] * counts[1] + counts[2] * counts[3]
-    learner.set_weights(v=rng.uniform(-100, 100, learner.net.n_rules),
-                        w=rng.uniform(-50, 50, (learner.net.n_rules, 4)))
-    for x in points[:50]:
-        dense_v, dense_a = learner.dense_value_and_actions(x)
-        assert abs(learner.value(x) - dense_v) <= 1e-12 * max(1.0, abs(dense_v))
-        for a, d in zip(learner.action_values(x), dense_a):
-            assert abs(a - d) <= 1e-12 * max(1.0, abs(d))
+    _assert_window_is_dense(learner, rng, points[:50])
     # V is the sum of the two groups' Eq. 4, not one Eq. 4 over their union
     a = learner.net.activation(points[0])
     v = learner.v
@@ -215,13 +214,7 @@ def test_overlapping_groups_add_a_position_net_beside_the_product():
         learner.reset(x)
     c = learner.net.mf_counts
     assert learner.net.n_rules == c[0] * c[1] + c[0] * c[1] * c[2] * c[3]
-    learner.set_weights(v=rng.uniform(-100, 100, learner.net.n_rules),
-                        w=rng.uniform(-50, 50, (learner.net.n_rules, 4)))
-    for x in points[:40]:
-        dense_v, dense_a = learner.dense_value_and_actions(x)
-        assert abs(learner.value(x) - dense_v) <= 1e-12 * max(1.0, abs(dense_v))
-        for a, d in zip(learner.action_values(x), dense_a):
-            assert abs(a - d) <= 1e-12 * max(1.0, abs(d))
+    _assert_window_is_dense(learner, rng, points[:40])
     copy = FuzzyNet(4, sigma=0.5, threshold=0.4, sigmas=cfg.input_sigmas(4),
                     groups=cfg.input_groups(4))
     copy.restore(learner.net.centres, learner.net.rule_mfs)
