@@ -100,6 +100,7 @@ def test_ros_runs_equal_the_headless_runner(
     headless = json.loads((tmp_path / "train" / "results.json").read_text())["runs"][0]
 
     monkeypatch.setenv("ROS_DOMAIN_ID", str(domain_id))
+    remove_stale_shm(min_age_s=0.0)  # what earlier processes left is not this run's to clean
     for mode, flags in (("processes", []), ("in-process", ["--in-process"])):
         out = tmp_path / mode
         assert main(["run", *common, "--out", str(out), "--quiet", *flags,
