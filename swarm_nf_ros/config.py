@@ -146,19 +146,22 @@ class LearnerConfig:
     rules, the product over dimensions, grow by a small factor instead of hundreds. See
     docs/departures.md."""
     neighbour_rules: NeighbourRules = "product"
-    """How the neighbour offset enters the rules: ``product`` (Eq. 2 over all four dimensions)
-    makes every rule a combination of a position cell and an offset cell; ``additive`` gives the
-    offset rules of its own, so the net is two nets, over (x, y) and over (dx, dy), whose V and
-    A_j (Eq. 4, 5, each normalised over its own rules) add up and whose weights learn from the
-    same TD error (Eq. 10-12). The route is then learnt once, not once per offset cell.
-    ``additive-actor``: the offset's rules carry actor weights only; the critic is V(x, y)
-    (Eq. 4 over the position's rules), and the offset shapes the policy through the TD error's
-    deviation from it. ``product+position``: the product rules and, beside them, rules over
-    (x, y) alone (a coarser net that every offset shares), V and A_j again the sum of the two.
-    ``position-critic``: the same two groups, the critic V(x, y) on the position's rules and the
-    actor on the product's. ``product+position-critic``: the critic on both groups (V the sum of
-    the two) and the actor on the product's alone. The additive ones need ``actor_normalization: firing``. See
-    docs/departures.md."""
+    """How the neighbour offset enters the rules (departure 23). ``product`` (the paper's Eq. 2
+    over all four dimensions): every rule is a position cell times an offset cell. The others
+    make the net groups of rules, each the product over its own dimensions, whose V and A_j add
+    (Eq. 4, 5 within each group, normalised over its rules) and whose weights learn from the one
+    TD error (Eq. 10-12):
+
+    * ``additive``: rules over (x, y) and rules over (dx, dy), both in the critic and the actor;
+    * ``additive-actor``: the same, the offset's rules in the actor only;
+    * ``product+position``: the product rules and rules over (x, y) alone beside them, both in
+      the critic and the actor;
+    * ``position-critic``: the same groups, the critic on the position's, the actor on the
+      product's;
+    * ``product+position-critic``: the critic on both, the actor on the product's alone.
+
+    All but ``product`` need ``inputs: position+neighbour`` and ``actor_normalization: firing``.
+    """
     epsilon: float = 0.0
     """Exploration floor: the direction is drawn from (1 - epsilon) P_j + epsilon / m, P_j of
     Eq. 6, so no direction's probability falls below epsilon / m however the preferences go.

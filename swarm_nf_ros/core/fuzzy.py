@@ -4,8 +4,9 @@ Each input dimension i has a growing list of Gaussian membership functions B_i^s
 width sigma. Rules are the Cartesian product of the per-dimension functions, so a net with L_i
 functions in dimension i has K = prod_i L_i rules, and a rule's fitness is the product of its
 memberships (Eq. 2). An additive net (``groups``) is the same within each group of dimensions:
-its rules are the product over each group's functions, group by group (groups may overlap). The arithmetic is compiled (``_learner.pyx``, class ``FuzzyNet``); this
-module documents it and keeps a naive numpy evaluation of every rule as the reference.
+its rules are the product over each group's functions, group by group (groups may overlap).
+The arithmetic is compiled (``_learner.pyx``, class ``FuzzyNet``); this module documents it and
+keeps a naive numpy evaluation of every rule as the reference.
 
 The window. Evaluating all K rules would make every step cost O(K). It need not: only the
 functions within ``radius = sigma * sqrt(-2 ln NEGLIGIBLE)`` of the input (9.6 sigma for
