@@ -43,7 +43,10 @@ def main(argv: list[str] | None = None) -> int:
                 for r in range(args.repeat):
                     name = f"{compression}-{markers}-{r}"
                     t = time.process_time()
-                    with BagWriter(tmp, name, reader.custom, compression=compression) as w:  # type: ignore[arg-type]
+                    writer = BagWriter(
+                        tmp, name, reader.custom, compression=compression  # type: ignore[arg-type]
+                    )
+                    with writer as w:
                         for topic, (type_name, qos) in topics.items():
                             if markers or topic != MARKERS:
                                 w.add_topic(topic, type_name, qos)

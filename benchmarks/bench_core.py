@@ -106,7 +106,8 @@ def _scenario(name: str, runs: int, episodes: int) -> Any:
 
     return apply_overrides(
         get_scenario(name),
-        [parse_override(f"experiment.runs={runs}"), parse_override(f"experiment.episodes={episodes}")],
+        [parse_override(f"experiment.runs={runs}"),
+         parse_override(f"experiment.episodes={episodes}")],
     )
 
 
@@ -129,12 +130,16 @@ BENCHMARKS: dict[str, tuple[str, Callable[[], dict[str, float]]]] = {
                              lambda space=space, k=k: bench_learner(space, k))
     for space in ("grid", "continuous") for k in (9, 400, 3025)
 }
-BENCHMARKS["paper-a-1x2000"] = ("paper-a, 1 run x 2000 trials (s)", lambda: bench_run("paper-a", 1, 2000))
+BENCHMARKS["paper-a-1x2000"] = (
+    "paper-a, 1 run x 2000 trials (s)", lambda: bench_run("paper-a", 1, 2000)
+)
 BENCHMARKS["paper-II-swarm-2x300"] = (
     "paper-II-swarm, 2 runs x 300 trials (s)", lambda: bench_run("paper-II-swarm", 2, 300)
 )
 FULL = {
-    "paper-a-10x2000": ("paper-a, 10 runs x 2000 trials (s)", lambda: bench_run("paper-a", 10, 2000)),
+    "paper-a-10x2000": (
+        "paper-a, 10 runs x 2000 trials (s)", lambda: bench_run("paper-a", 10, 2000)
+    ),
     "paper-II-swarm-10x2000": (
         "paper-II-swarm, 10 runs x 2000 trials (s)", lambda: bench_run("paper-II-swarm", 10, 2000)
     ),
@@ -215,12 +220,15 @@ def main(argv: list[str] | None = None) -> int:
     if args.only:
         unknown = sorted(set(args.only) - set(BENCHMARKS))
         if unknown:
-            raise SystemExit(f"ERROR: --only {unknown[0]}: unknown (known: {', '.join(BENCHMARKS)})")
+            known = ", ".join(BENCHMARKS)
+            raise SystemExit(f"ERROR: --only {unknown[0]}: unknown (known: {known})")
         names = [n for n in BENCHMARKS if n in args.only]
     head = subprocess.run(["git", "-C", str(HERE), "rev-parse", "--short", "HEAD"],
                           capture_output=True, text=True).stdout.strip() or "?"
-    dirty = subprocess.run(["git", "-C", str(HERE), "status", "--porcelain", "--untracked-files=no"],
-                           capture_output=True, text=True).stdout.strip()
+    dirty = subprocess.run(
+        ["git", "-C", str(HERE), "status", "--porcelain", "--untracked-files=no"],
+        capture_output=True, text=True,
+    ).stdout.strip()
     here = f"{head}{'+changes' if dirty else ''}"
     print(f"python {sys.version.split()[0]}, {os.cpu_count()} cores, best of {args.repeats} "
           f"interleaved runs per figure")

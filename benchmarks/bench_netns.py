@@ -153,7 +153,9 @@ class DelayHub:
 
 
 @contextlib.contextmanager
-def _hub_hosts(names: Sequence[str], subnet: str = "10.231.9") -> Iterator[tuple[list[netns.Host], DelayHub]]:
+def _hub_hosts(
+    names: Sequence[str], subnet: str = "10.231.9"
+) -> Iterator[tuple[list[netns.Host], DelayHub]]:
     libc = ctypes.CDLL("libc.so.6", use_errno=True)
     made: list[str] = []
     fds: list[int] = []

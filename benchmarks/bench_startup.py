@@ -38,7 +38,9 @@ def _run(source: Path, n: int, tmp: Path, k: int, domain_id: int) -> float:
                ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     cmd = [sys.executable, "-m", "swarm_nf_ros.cli", "run", "--config", str(config),
            "--episodes", "1", "--out", str(out), "--quiet", "--no-record"]
-    code = subprocess.run(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE).returncode
+    code = subprocess.run(
+        cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE
+    ).returncode
     if code != 0:
         raise SystemExit(f"ERROR: swarm-nf run from {source} failed (exit {code}); logs in {out}")
     return float(json.loads((out / "run.json").read_text())["startup_s"])

@@ -40,7 +40,9 @@ def main(argv: list[str] | None = None) -> int:
     for name, algorithm in itertools.product(args.presets, args.algorithms):
         scenario = resolve(name, None, [], episodes=args.episodes, runs=args.runs, seed=args.seed)
         for alpha, q_init in itertools.product(args.alphas, (0.0, scenario.learner.v_init)):
-            baseline = BaselineConfig(algorithm=algorithm, alpha=alpha, q_init=q_init)  # type: ignore[arg-type]
+            baseline = BaselineConfig(  # type: ignore[arg-type]
+                algorithm=algorithm, alpha=alpha, q_init=q_init
+            )
             folder = args.out / f"{name}-{algorithm}-a{alpha:g}-q{q_init:g}"
             done = folder / "results.json"
             if done.exists():

@@ -30,8 +30,10 @@ def _row(name: str, paths: list[Path]) -> str:
     band = "-" if s["in_band_mean"] is None else f"{s['in_band_mean']:.2f}"
     greedy = " ".join("-" if g is None else str(g) for g in s["greedy_last"])
     conv = " ".join("-" if c is None else str(c) for c in s["converge"])
-    return (f"{name:<22} runs {s['runs']:>2}  trapped {s['trapped']:>2}  greedy<=1.3x {s['greedy_ok']:>2}"
-            f"  in-band {band:>4}  capped {s['capped']:>6}  rules {min(s['rules'])}-{max(s['rules'])}"
+    rules = f"{min(s['rules'])}-{max(s['rules'])}"
+    return (f"{name:<22} runs {s['runs']:>2}  trapped {s['trapped']:>2}"
+            f"  greedy<=1.3x {s['greedy_ok']:>2}"
+            f"  in-band {band:>4}  capped {s['capped']:>6}  rules {rules}"
             f"\n{'':<22} greedy [{greedy}]\n{'':<22} converge [{conv}]")
 
 

@@ -26,7 +26,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--set", action="append", default=[], dest="overrides")
     p.add_argument("--steps", type=int, default=12)
     args = p.parse_args(argv)
-    scenario = apply_overrides(get_scenario(args.scenario), [parse_override(o) for o in args.overrides])
+    overrides = [parse_override(o) for o in args.overrides]
+    scenario = apply_overrides(get_scenario(args.scenario), overrides)
     env, learners = make_run(scenario, args.seed)
     for _ in range(args.trial - 1):
         run_episode(env, learners)
@@ -54,8 +55,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{args.scenario} seed {args.seed} trial {args.trial}: {env.step_count} steps")
     for i, log in enumerate(logs):
         print(f"agent {i} (rules {learners[i].net.n_rules}):")
-        print("  step   x              V(x)     A up/down/left/right         P up/down/left/right      "
-              "j  move            r       TD")
+        print("  step   x              V(x)     A up/down/left/right         "
+              "P up/down/left/right      j  move            r       TD")
         for step, x, v, av, pr, j, move, r, td, crash in log:
             mv = f"({move[0]:+.2f},{move[1]:+.2f})" if isinstance(move, tuple) else str(move)
             print(f"  {step:>5} ({x[0]:6.2f},{x[1]:6.2f}) {v:8.3f}  "

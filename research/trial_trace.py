@@ -1,6 +1,7 @@
 """Per trial of one run: steps, wall crashes and agent collisions per agent, and V at the start.
 
-    python research/trial_trace.py --scenario paper-II-individual --seed 1 --from 700 --to 760 [--set k=v]
+    python research/trial_trace.py --scenario paper-II-individual --seed 1 \
+        --from 700 --to 760 [--set k=v]
 
 A crash is an agent collision when the move would have touched no wall.
 """
@@ -23,7 +24,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--to", dest="last", type=int, required=True)
     p.add_argument("--set", action="append", default=[], dest="overrides")
     args = p.parse_args(argv)
-    scenario = apply_overrides(get_scenario(args.scenario), [parse_override(o) for o in args.overrides])
+    overrides = [parse_override(o) for o in args.overrides]
+    scenario = apply_overrides(get_scenario(args.scenario), overrides)
     env, learners = make_run(scenario, args.seed)
     names = env.possible_agents
     for trial in range(1, args.last + 1):

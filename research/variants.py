@@ -42,10 +42,13 @@ def main(argv: list[str] | None = None) -> int:
     print("|---|---|---|---|---|---|---|---|")
     rows = sorted(root.iterdir(), key=lambda d: d.stat().st_mtime)
     for variant in rows:
-        files = sorted(variant.glob(f"*-s{args.seed}/results.json"), key=lambda f: f.stat().st_mtime)
+        files = sorted(
+            variant.glob(f"*-s{args.seed}/results.json"), key=lambda f: f.stat().st_mtime
+        )
         if not files:
             continue
-        overrides = (variant / "overrides.txt").read_text().split() if (variant / "overrides.txt").exists() else []
+        listed = variant / "overrides.txt"
+        overrides = listed.read_text().split() if listed.exists() else []
         shown = _shown(overrides) or "(the presets as they were)"
         name = variant.name
         for f in files:
