@@ -305,6 +305,7 @@ cdef class FuzzyNet:
         counts = [len(c) for c in cs]
         k = mfs.shape[0]
         cdef int d, g
+        cdef Py_ssize_t s
         product = k == 0 or (
             bool((mfs < np.asarray(counts)).all()) and len(np.unique(mfs, axis=0)) == k)
         rows = 0
