@@ -1,6 +1,7 @@
 """The Section 3.2 tables of docs/section32.md, from the final runs' results.json files.
 
     python research/report32.py ROOT [--block 10] [--more ROOT2]
+        [--replace PRESET=DIR ...] [--replace-more PRESET=DIR ...]
 
 ROOT holds ``<preset>/results.json`` for the four presets (``make section32`` writes them, 20
 runs each: seeds 0-19). Prints, as markdown: the criteria per preset and block of ``--block``
@@ -8,6 +9,9 @@ seeds (seeds 0-9 chose the settings, 10-19 are held out),
 the paper's claims (swarm against individual, permutation tests over all runs on the values and
 on their ranks, effect size as the difference of means and Cliff's delta) and the fuzzy nets'
 sizes. ``--more ROOT2`` (the same layout, further seeds) adds their runs to the claims.
+``--replace PRESET=DIR`` reads that preset's runs from ``DIR/results.json`` instead of ROOT's (for
+instance individual runs with the swarm preset's learner, to compare like with like), and
+``--replace-more PRESET=DIR`` instead of ROOT2's.
 """
 
 from __future__ import annotations
@@ -58,8 +62,12 @@ def _median(values: Sequence[float | None]) -> str:
     return "-" if not known else f"{statistics.median(known):g}"
 
 
+REPLACED: dict[tuple[Path, str], Path] = {}
+"""(root, preset) whose runs are read from another folder (``--replace``, ``--replace-more``)."""
+
+
 def _runs(root: Path, preset: str) -> tuple[int, list[RunFigures]]:
-    return load([root / preset / "results.json"])
+    return load([REPLACED.get((root, preset), root / preset) / "results.json"])
 
 
 def criteria_table(root: Path, block: int) -> str:
@@ -140,7 +148,19 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("root", type=Path)
     p.add_argument("--block", type=int, default=10, help="runs per block of seeds")
     p.add_argument("--more", type=Path, help="the same presets on further seeds")
+    p.add_argument("--replace", action="append", default=[], metavar="PRESET=DIR",
+                   help="read PRESET's runs from DIR/results.json instead of ROOT's")
+    p.add_argument("--replace-more", action="append", default=[], metavar="PRESET=DIR",
+                   help="the same for --more's runs")
     args = p.parse_args(argv)
+    for flag, root, items in (("--replace", args.root, args.replace),
+                              ("--replace-more", args.more, args.replace_more)):
+        for item in items:
+            preset, sep, folder = item.partition("=")
+            if preset not in PRESETS or not sep or root is None:
+                p.error(f"{flag} {item}: expected PRESET=DIR with PRESET one of {list(PRESETS)}"
+                        + (" and --more" if root is None else ""))
+            REPLACED[(root, preset)] = Path(folder)
     print(criteria_table(args.root, args.block), end="\n\n")
     print(claims_table([args.root]), end="\n\n")
     if args.more:
