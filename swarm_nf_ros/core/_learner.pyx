@@ -899,17 +899,31 @@ cdef class ActorCritic:
         self._action = -1
         return td
 
+    cdef inline void _actor_step(self, Py_ssize_t k, double p, double dw1, double dw2) noexcept:
+        """Eq. 12 for rule k (fitness p) and the credited directions, one at a time; with
+        ``actor_bound`` each w_kj stays in [-b, b]."""
+        cdef int i, act
+        cdef double old, y
+        for i in range(self._credit_n):
+            act = self._credit_a[i]
+            old = self._w[k, act]
+            y = old + (dw1 if i == 0 else dw2) * p
+            if self._bounded:
+                if not (y > -self._bound):
+                    y = -self._bound
+                if not (y < self._bound):
+                    y = self._bound
+            self._w[k, act] = y
+            self._w_sums[act] += y - old
+
     cdef void _learn(self, Window a, double td, bint critic) noexcept:
         """Eq. 11 (unless ``critic`` is false) and Eq. 12 over the rules of ``a``."""
         cdef double dv = self._beta_v * td if critic else 0.0
         cdef double dw1 = self._beta_w * td * self._credit_s[0]
         cdef double dw2 = self._beta_w * td * self._credit_s[1] if self._credit_n == 2 else 0.0
-        cdef int a1 = self._credit_a[0], a2 = self._credit_a[1], i
-        cdef Py_ssize_t c, k
-        cdef double p, old, y, acc1, acc2, dw
-        cdef int act
-        cdef Py_ssize_t start = 0
-        cdef int g
+        cdef int a1 = self._credit_a[0], a2 = self._credit_a[1], g
+        cdef Py_ssize_t c, k, start = 0
+        cdef double p, acc1, acc2
         if a.n_groups > 1:  # an additive net: each group's rules learn what their group carries
             for g in range(a.n_groups):
                 for c in range(start, a.group_end[g]):
@@ -917,20 +931,8 @@ cdef class ActorCritic:
                     p = a.phi[c]
                     if self._critic_in[g]:
                         self._v[k] += dv * p  # Eq. 11
-                    if not self._actor_in[g]:
-                        continue
-                    for i in range(self._credit_n):  # Eq. 12
-                        act = self._credit_a[i]
-                        dw = dw1 if i == 0 else dw2
-                        old = self._w[k, act]
-                        y = old + dw * p
-                        if self._bounded:
-                            if not (y > -self._bound):
-                                y = -self._bound
-                            if not (y < self._bound):
-                                y = self._bound
-                        self._w[k, act] = y
-                        self._w_sums[act] += y - old
+                    if self._actor_in[g]:
+                        self._actor_step(k, p, dw1, dw2)
                 start = a.group_end[g]
             return
         if self._bounded:
@@ -938,17 +940,7 @@ cdef class ActorCritic:
                 k = a.rules[c]
                 p = a.phi[c]
                 self._v[k] += dv * p  # Eq. 11
-                for i in range(self._credit_n):  # Eq. 12, bounded: w_kj stays in [-b, b]
-                    act = self._credit_a[i]
-                    dw = dw1 if i == 0 else dw2
-                    old = self._w[k, act]
-                    y = old + dw * p
-                    if not (y > -self._bound):
-                        y = -self._bound
-                    if not (y < self._bound):
-                        y = self._bound
-                    self._w[k, act] = y
-                    self._w_sums[act] += y - old
+                self._actor_step(k, p, dw1, dw2)
         elif self._credit_n == 1:
             acc1 = self._w_sums[a1]
             for c in range(a.n):

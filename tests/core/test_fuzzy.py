@@ -121,6 +121,17 @@ def test_each_dimension_can_have_its_own_width():
         FuzzyNet(2, sigma=0.5, threshold=0.4, sigmas=[0.5])
 
 
+def _grown(cfg, seed, n, width):
+    """A 4-input learner grown over n random points (positions in [0, width], offsets in
+    [-3, 3]); returns it, the point stream's generator and the points."""
+    learner = FuzzyActorCritic(cfg, 4, np.random.default_rng(0))
+    rng = np.random.default_rng(seed)
+    points = np.column_stack([rng.uniform(0, width, (n, 2)), rng.uniform(-3, 3, (n, 2))])
+    for x in points:
+        learner.reset(x)
+    return learner, rng, points
+
+
 def _assert_window_is_dense(learner, rng, points):
     """With random weights, V and A_j at each point equal the dense sum over every rule."""
     learner.set_weights(v=rng.uniform(-100, 100, learner.net.n_rules),
@@ -136,11 +147,7 @@ def test_a_wide_neighbour_offset_makes_few_functions_and_the_window_stays_exact(
     cfg = LearnerConfig(sigma=0.5, inputs="position+neighbour", neighbour_sigma=1.5)
     assert cfg.input_sigmas(4) == (0.5, 0.5, 1.5, 1.5)
     assert LearnerConfig(sigma=0.5, neighbour_sigma=1.5).input_sigmas(2) == (0.5, 0.5)
-    learner = FuzzyActorCritic(cfg, 4, np.random.default_rng(0))
-    rng = np.random.default_rng(5)
-    points = np.column_stack([rng.uniform(0, 10, (300, 2)), rng.uniform(-3, 3, (300, 2))])
-    for x in points:
-        learner.reset(x)
+    learner, rng, points = _grown(cfg, seed=5, n=300, width=10)
     counts = learner.net.mf_counts
     assert counts[2] <= 4 and counts[3] <= 4 and counts[0] >= 10, counts
     _assert_window_is_dense(learner, rng, points[:50])
@@ -186,11 +193,7 @@ def test_an_additive_learner_adds_the_two_nets_and_the_window_stays_exact():
     cfg = LearnerConfig(sigma=0.5, inputs="position+neighbour", neighbour_sigma=1.5,
                         neighbour_rules="additive")
     assert cfg.input_groups(4) == ((0, 2), (2, 4)) and LearnerConfig().input_groups(2) == ((0, 2),)
-    learner = FuzzyActorCritic(cfg, 4, np.random.default_rng(0))
-    rng = np.random.default_rng(5)
-    points = np.column_stack([rng.uniform(0, 10, (300, 2)), rng.uniform(-3, 3, (300, 2))])
-    for x in points:
-        learner.reset(x)
+    learner, rng, points = _grown(cfg, seed=5, n=300, width=10)
     counts = learner.net.mf_counts
     assert learner.net.n_rules == counts[0] * counts[1] + counts[2] * counts[3]
     _assert_window_is_dense(learner, rng, points[:50])
@@ -207,11 +210,7 @@ def test_overlapping_groups_add_a_position_net_beside_the_product():
     cfg = LearnerConfig(sigma=0.5, inputs="position+neighbour", neighbour_sigma=1.5,
                         neighbour_rules="product+position")
     assert cfg.input_groups(4) == ((0, 2), (0, 4))
-    learner = FuzzyActorCritic(cfg, 4, np.random.default_rng(0))
-    rng = np.random.default_rng(6)
-    points = np.column_stack([rng.uniform(0, 6, (200, 2)), rng.uniform(-3, 3, (200, 2))])
-    for x in points:
-        learner.reset(x)
+    learner, rng, points = _grown(cfg, seed=6, n=200, width=6)
     c = learner.net.mf_counts
     assert learner.net.n_rules == c[0] * c[1] + c[0] * c[1] * c[2] * c[3]
     _assert_window_is_dense(learner, rng, points[:40])
