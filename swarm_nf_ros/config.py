@@ -218,7 +218,8 @@ class LearnerConfig:
         if self.neighbour_rules != "product":
             _require(
                 self.inputs == "position+neighbour", "neighbour_rules",
-                "needs inputs: position+neighbour", self.neighbour_rules,
+                "needs inputs: position+neighbour (with the position alone, use product)",
+                self.neighbour_rules,
             )
             _require(
                 self.actor_normalization == "firing", "neighbour_rules",
