@@ -494,7 +494,7 @@ cdef class FuzzyNet:
     cdef Py_ssize_t _evaluate(self, const double* x, bint grow, Window out) except -1:
         """Step 2-3 (with ``grow``: Eq. 3 first) and the activation of ``x`` (Eq. 1, 2) into
         ``out``. Returns the number of rules created."""
-        cdef Py_ssize_t created = 0, size = 1
+        cdef Py_ssize_t created = 0, size = 0
         cdef int d, n = self.n_inputs
         cdef double best
         for d in range(n):
@@ -509,24 +509,21 @@ cdef class FuzzyNet:
                 out.n_groups = 0
                 return created
         cdef int g, lo, hi
-        cdef Py_ssize_t part
-        size = 0
-        for g in range(self._n_groups):
-            part = 1
+        cdef Py_ssize_t parts[MAX_INPUTS]
+        for g in range(self._n_groups):  # each group's rules in the window: its product
+            parts[g] = 1
             for d in range(self._gstart[g], self._gend[g]):
-                part *= self._win_n[d]
-            size += part
+                parts[g] *= self._win_n[d]
+            size += parts[g]
         out.reserve(size)
         cdef Py_ssize_t idx[MAX_INPUTS]
         cdef Py_ssize_t c = 0, end, flat
         cdef double p, part_sum, total = 0.0
         for g in range(self._n_groups):
             lo, hi = self._gstart[g], self._gend[g]
-            part = 1
             for d in range(lo, hi):
                 idx[d] = 0
-                part *= self._win_n[d]
-            end = c + part
+            end = c + parts[g]
             part_sum = 0.0
             while c < end:
                 p = self._win_b[lo, idx[lo]]
@@ -596,8 +593,6 @@ cdef class ActorCritic:
             raise ValueError(f"n_actions must be {N_ACTIONS}, got {config.n_actions}")
         self.net = FuzzyNet(n_inputs, config.sigma, config.threshold, radius,
                             config.input_sigmas(n_inputs), config.input_groups(n_inputs))
-        if self.net._n_groups > 1 and config.actor_normalization != "firing":
-            raise ValueError("an additive net needs actor_normalization: firing")
         cdef int g
         for g, (critic, actor) in enumerate(config.rule_roles(n_inputs)):
             self._critic_in[g], self._actor_in[g] = critic, actor
@@ -924,14 +919,16 @@ cdef class ActorCritic:
         cdef int a1 = self._credit_a[0], a2 = self._credit_a[1], g
         cdef Py_ssize_t c, k, start = 0
         cdef double p, acc1, acc2
+        cdef bint critic_g, actor_g
         if a.n_groups > 1:  # an additive net: each group's rules learn what their group carries
             for g in range(a.n_groups):
+                critic_g, actor_g = self._critic_in[g], self._actor_in[g]
                 for c in range(start, a.group_end[g]):
                     k = a.rules[c]
                     p = a.phi[c]
-                    if self._critic_in[g]:
+                    if critic_g:
                         self._v[k] += dv * p  # Eq. 11
-                    if self._actor_in[g]:
+                    if actor_g:
                         self._actor_step(k, p, dw1, dw2)
                 start = a.group_end[g]
             return
