@@ -59,6 +59,15 @@ NeighbourRules = Literal[
     "product", "additive", "additive-actor", "product+position", "position-critic",
     "product+position-critic",
 ]
+_ARRANGEMENTS: dict[str, tuple[bool, tuple[tuple[bool, bool], ...]]] = {
+    "additive": (False, ((True, True), (True, True))),
+    "additive-actor": (False, ((True, True), (False, True))),
+    "product+position": (True, ((True, True), (True, True))),
+    "position-critic": (True, ((True, False), (False, True))),
+    "product+position-critic": (True, ((True, False), (True, True))),
+}
+"""The additive ``neighbour_rules``: whether the second group spans the whole input (else the
+offset alone; the first is the position), and each group's (critic, actor) roles."""
 BaselineAlgorithm = Literal["qlearning", "sarsa"]
 Segment = tuple[tuple[float, float], tuple[float, float]]
 
@@ -264,23 +273,15 @@ class LearnerConfig:
         position's and the offset's (or the whole input's)."""
         if self.neighbour_rules == "product" or n_inputs <= 2:
             return ((0, n_inputs),)
-        if self.neighbour_rules in (
-            "product+position", "position-critic", "product+position-critic"
-        ):
-            return ((0, 2), (0, n_inputs))
-        return ((0, 2), (2, n_inputs))
+        whole, _ = _ARRANGEMENTS[self.neighbour_rules]
+        return ((0, 2), (0 if whole else 2, n_inputs))
 
     def rule_roles(self, n_inputs: int) -> tuple[tuple[bool, bool], ...]:
         """For each group of :meth:`input_groups`, whether its rules carry the critic (Eq. 4, 11)
         and the actor (Eq. 5, 12)."""
-        groups = self.input_groups(n_inputs)
-        if len(groups) == 1 or self.neighbour_rules in ("additive", "product+position"):
-            return ((True, True),) * len(groups)
-        if self.neighbour_rules == "additive-actor":
-            return ((True, True), (False, True))
-        if self.neighbour_rules == "product+position-critic":
-            return ((True, False), (True, True))
-        return ((True, False), (False, True))
+        if len(self.input_groups(n_inputs)) == 1:
+            return ((True, True),)
+        return _ARRANGEMENTS[self.neighbour_rules][1]
 
 
 @dataclass(frozen=True)
