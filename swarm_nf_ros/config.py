@@ -52,7 +52,8 @@ SwarmRule = Literal["printed", "transition", "shaping", "new_cell", "progress"]
 Space = Literal["grid", "continuous"]
 ActionMode = Literal["discrete", "combined"]
 Coefficients = Literal["positive", "net"]
-CrashCritic = Literal["learn", "skip"]
+CrashCritic = Literal["learn", "skip", "skip-unchanged-input"]
+HeatRules = Literal["all", "actor"]
 ActorUpdate = Literal["printed", "policy_gradient"]
 Inputs = Literal["position", "position+neighbour"]
 NeighbourRules = Literal[
@@ -138,11 +139,14 @@ class LearnerConfig:
     its meaning when every A_j is negative (a primary drawn against its axis moves alone).
     See docs/departures.md."""
     crash_critic: CrashCritic = "learn"
-    """A step that leaves the agent where it was (a crash: the agent stays, Table II's r_o):
-    ``learn`` (the paper) updates the critic and the actor with its TD error; ``skip`` only the
-    actor (Eq. 12), so that the crash penalty is the move's and does not spread through the
-    membership functions into the values of every state near the wall. See
-    docs/departures.md."""
+    """A step the world reports as a crash (the agent stays where it was, Table II's r_o; the
+    ``crashed`` argument of ``update``): ``learn`` (the paper) updates the critic and the actor
+    with its TD error; ``skip`` only the actor (Eq. 12), so that the crash penalty is the move's
+    and does not spread through the membership functions into the values of every state near
+    the wall. ``skip-unchanged-input`` is the earlier rule, kept so that its results stay
+    reproducible: it skips the critic when the whole input is unchanged, which with the
+    partner's offset as input misses a crash while the partner moves. See docs/departures.md
+    (departure 20)."""
     inputs: Inputs = "position"
     """The learner's input x: ``position`` (the paper) its own (x, y); ``position+neighbour``
     also the offset (dx, dy) to its nearest other agent, clipped to +-``neighbour_clip``
@@ -181,6 +185,11 @@ class LearnerConfig:
     fitness summed over the trial's earlier decisions. A state first met in a trial keeps T; a
     state the agent keeps coming back to (a loop, a crash against a wall) heats up until another
     direction is tried. 0 (the paper): T everywhere. See docs/departures.md."""
+    heat_rules: HeatRules = "all"
+    """Which rules n(x) of ``repeat_heat`` counts in a net of several rule groups: ``all``
+    every firing rule; ``actor`` only the groups that carry the actor, so that a critic-only
+    group (over the position alone, say) does not heat a place revisited at another offset.
+    One-group nets are the same under both."""
 
     def __post_init__(self) -> None:
         for name in ("sigma", "threshold", "v_init", "w_init", "beta_v", "beta_w", "gamma"):
@@ -246,6 +255,10 @@ class LearnerConfig:
         _require(
             math.isfinite(self.repeat_heat) and self.repeat_heat >= 0.0, "repeat_heat",
             "must be a finite number >= 0", self.repeat_heat,
+        )
+        _require(
+            self.heat_rules in get_args(HeatRules), "heat_rules",
+            f"must be one of {list(get_args(HeatRules))}", self.heat_rules,
         )
         _require(
             self.crash_critic in get_args(CrashCritic), "crash_critic",

@@ -114,7 +114,7 @@ def run_episode(
             agent_in_band += sum(bool(info[a].in_band) for a in travelling)
         for a, x in obs.items():
             r = rew[a]
-            update[a](r, x if own_position else inputs(a), term[a])
+            update[a](r, x if own_position else inputs(a), term[a], info[a].crash)
             i = index[a]
             rewards[i] += r
             if term[a]:

@@ -50,6 +50,10 @@ _POSITION_ONLY = ("learner.inputs=position", "learner.neighbour_rules=product")
 # paper-II-swarm's learner before departure 23 (the offset's functions 1.5 wide, v_init 100).
 _SIGMA_15 = ("learner.neighbour_sigma=1.5", "learner.v_init=100")
 
+# The crash rule these cases were written with: the critic skipped when the whole input is
+# unchanged, which with the partner's offset as input misses a crash while the partner moves.
+_STILL_INPUT = ("learner.crash_critic=skip-unchanged-input",)
+
 CASES = (
     Case("paper-a", "paper-a", 300),
     Case("paper-b-swarm", "paper-b-swarm", 300, ("world.max_steps=2000",)),
@@ -62,8 +66,8 @@ CASES = (
          (*_POSITION_ONLY, "learner.v_init=100", "rewards.r_swarm=0.3",
           "rewards.r_a_swarm=-0.3")),
     Case("paper-II-swarm-neighbour", "paper-II-swarm", 20,
-         ("learner.neighbour_rules=product", *_SIGMA_15), seed=7),
-    Case("paper-II-swarm-rules", "paper-II-swarm", 20, seed=7),
+         ("learner.neighbour_rules=product", *_SIGMA_15, *_STILL_INPUT), seed=7),
+    Case("paper-II-swarm-rules", "paper-II-swarm", 20, _STILL_INPUT, seed=7),
     Case("progress-rule", "paper-I-swarm", 40, ("rewards.swarm_rule=progress",), seed=6),
     # The variants the presets do not use, each on a short run.
     Case("neighbour-inputs", "paper-b-swarm", 20,
@@ -75,9 +79,9 @@ CASES = (
          (*_CONTINUOUS_BEFORE, "learner.actor_update=policy_gradient",
           "learner.actor_normalization=weights"), seed=5),
     Case("rules-product-position", "paper-II-swarm", 10,
-         ("learner.neighbour_rules=product+position", *_SIGMA_15), seed=8),
+         ("learner.neighbour_rules=product+position", *_SIGMA_15, *_STILL_INPUT), seed=8),
     Case("rules-additive-actor", "paper-II-swarm", 10,
-         ("learner.neighbour_rules=additive-actor", *_SIGMA_15), seed=9),
+         ("learner.neighbour_rules=additive-actor", *_SIGMA_15, *_STILL_INPUT), seed=9),
 )
 
 

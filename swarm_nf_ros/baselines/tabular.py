@@ -86,15 +86,20 @@ class TabularLearner:
         self._a = self.choose(self._s, greedy)
         return self._a
 
-    def update(self, reward: float, x_next: Any, terminal: bool) -> float:
-        """Learn from the step just taken; returns its TD error."""
+    def update(
+        self, reward: float, x_next: Any, terminal: bool, crashed: bool = False
+    ) -> float:
+        """Learn from the step just taken; returns its TD error. A crash is learnt like any
+        step (``crashed`` is accepted for the episode loop and not used)."""
         raise NotImplementedError
 
 
 class QLearning(TabularLearner):
     """Watkins' one-step Q-learning."""
 
-    def update(self, reward: float, x_next: Any, terminal: bool) -> float:
+    def update(
+        self, reward: float, x_next: Any, terminal: bool, crashed: bool = False
+    ) -> float:
         s, a = self._s, self._a
         s2 = self.state(x_next)
         target = reward if terminal else reward + self.gamma * max(self.q[s2].tolist())
@@ -135,7 +140,9 @@ class SarsaLambda(TabularLearner):
         self._next = -1
         return super().act(greedy)
 
-    def update(self, reward: float, x_next: Any, terminal: bool) -> float:
+    def update(
+        self, reward: float, x_next: Any, terminal: bool, crashed: bool = False
+    ) -> float:
         s, a = self._s, self._a
         s2 = self.state(x_next)
         if terminal:

@@ -48,6 +48,18 @@ cdef enum:
     MAX_INPUTS = 8
     N_ACTIONS = 4
 
+cdef enum:
+    _CRASH_LEARN = 0
+    _CRASH_SKIP = 1
+    _CRASH_SKIP_UNCHANGED = 2
+
+_CRASH_RULES = {"learn": _CRASH_LEARN, "skip": _CRASH_SKIP,
+                "skip-unchanged-input": _CRASH_SKIP_UNCHANGED}
+"""``LearnerConfig.crash_critic``: ``skip`` skips the critic on a step the world calls a crash,
+``skip-unchanged-input`` on a step whose whole input is unchanged (the rule before the world
+reported crashes; with the partner's offset as input a crash while the partner moves counts as
+a transition)."""
+
 NEGLIGIBLE = 1e-20
 """Memberships below this are left out of the window (see ``swarm_nf_ros.core.fuzzy``)."""
 
@@ -569,7 +581,8 @@ cdef class ActorCritic:
     cdef double _heat
     cdef double[::1] _fired
     """Per rule, its fitness summed over this trial's decisions so far (``repeat_heat``)."""
-    cdef bint _bounded, _firing, _policy_gradient, _combined, _net, _skip_still
+    cdef bint _bounded, _firing, _policy_gradient, _combined, _net, _heat_actor
+    cdef int _crash_rule
     cdef bint _critic_in[MAX_INPUTS]
     cdef bint _actor_in[MAX_INPUTS]
     """Whether rule group g carries critic weights (Eq. 4, 11) and actor weights (Eq. 5, 12)."""
@@ -605,13 +618,14 @@ cdef class ActorCritic:
         self._temperature = config.temperature
         self._epsilon = config.epsilon
         self._heat = config.repeat_heat
+        self._heat_actor = config.heat_rules == "actor"
         self._bounded = config.actor_bound is not None
         self._bound = config.actor_bound if self._bounded else 0.0
         self._firing = config.actor_normalization == "firing"
         self._policy_gradient = config.actor_update == "policy_gradient"
         self._combined = config.actions == "combined"
         self._net = config.coefficients == "net"
-        self._skip_still = config.crash_critic == "skip"
+        self._crash_rule = _CRASH_RULES[config.crash_critic]
         self._v = np.empty(64)
         self._w = np.empty((64, N_ACTIONS))
         self._fired = np.zeros(64)
@@ -756,8 +770,17 @@ cdef class ActorCritic:
         fired in this trial's decisions so far, weighted by their fitness at x."""
         if self._heat == 0.0:
             return self._temperature
-        cdef double seen = 0.0
-        cdef Py_ssize_t c
+        cdef double seen = 0.0, total = 0.0
+        cdef Py_ssize_t c, start = 0
+        cdef int g
+        if self._heat_actor and a.n_groups > 1:  # the groups that carry the actor
+            for g in range(a.n_groups):
+                if self._actor_in[g]:
+                    for c in range(start, a.group_end[g]):
+                        seen += self._fired[a.rules[c]] * a.phi[c]
+                    total += a.group_sum[g]
+                start = a.group_end[g]
+            return self._temperature * (1.0 + self._heat * (seen / total))
         for c in range(a.n):
             seen += self._fired[a.rules[c]] * a.phi[c]
         return self._temperature * (1.0 + self._heat * (seen / a.phi_sum))
@@ -861,8 +884,9 @@ cdef class ActorCritic:
         return (c1 * _BASIS[primary][0] + c2 * _BASIS[partner][0],
                 c1 * _BASIS[primary][1] + c2 * _BASIS[partner][1])
 
-    def update(self, double reward, x_next, bint terminal):
-        """Step 6-7: the TD error of the last action (Eq. 10) and the weight updates (Eq. 11, 12)."""
+    def update(self, double reward, x_next, bint terminal, bint crashed=False):
+        """Step 6-7: the TD error of the last action (Eq. 10) and the weight updates (Eq. 11, 12).
+        ``crashed``: the world says the move was a crash (the agent stayed where it was)."""
         if not (self._has_x and self._has_act and self._action >= 0):
             raise RuntimeError("update() before act(): no action to learn from")
         cdef double xn[MAX_INPUTS]
@@ -875,8 +899,11 @@ cdef class ActorCritic:
         cdef double v_next = 0.0 if terminal else self._value(self._next)
         cdef double td = reward + self._gamma * v_next - v_now  # Eq. 10
         cdef int d
-        cdef bint still = self._skip_still and not terminal
-        if still:  # a crash leaves the agent where it was: no transition for the critic
+        cdef bint still = False  # a crash: no transition for the critic
+        if self._crash_rule == _CRASH_SKIP:
+            still = crashed and not terminal
+        elif self._crash_rule == _CRASH_SKIP_UNCHANGED and not terminal:
+            still = True
             for d in range(self.net.n_inputs):
                 if xn[d] != self._x[d]:
                     still = False

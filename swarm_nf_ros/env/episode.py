@@ -29,8 +29,9 @@ class Learner(Protocol):
     def act(self, greedy: bool = False) -> int | tuple[float, float]:
         """A move index 0-3, or (continuous arena) a direction."""
 
-    def update(self, reward: float, x_next: Any, terminal: bool) -> Any:
-        """Learn from the step's reward and the next observation."""
+    def update(self, reward: float, x_next: Any, terminal: bool, crashed: bool = False) -> Any:
+        """Learn from the step's reward and the next observation; ``crashed``: the world says
+        the move was a crash."""
 
 
 def run_env_episode(
@@ -82,7 +83,7 @@ def run_env_episode(
             agent_in_band += sum(bool(info[a]["in_band"]) for a in travelling)
         for a, x in obs.items():
             i = index[a]
-            learners[i].update(rew[a], x, term[a])
+            learners[i].update(rew[a], x, term[a], bool(info[a]["crash"]))
             rewards[i] += rew[a]
             if term[a]:
                 arrivals[i] = t

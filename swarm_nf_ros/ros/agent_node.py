@@ -332,7 +332,7 @@ class AgentNode(Node):
                 learner.reset(step.x)
                 self._act(step.ns)
                 continue
-            learner.update(step.reward, step.x, step.status is Status.ARRIVED)
+            learner.update(step.reward, step.x, step.status is Status.ARRIVED, step.crashed)
             self._updates += 1
             self._episode_updates += 1
             if step.status is Status.TRAVELLING:

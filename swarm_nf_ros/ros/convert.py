@@ -16,7 +16,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from swarm_nf_ros.errors import SwarmNfError
 from swarm_nf_ros.ros.events import Event, EventError, decode_event, encode_event
-from swarm_nf_ros.ros.names import Status
+from swarm_nf_ros.ros.names import CRASH_FLAG, Status
 from swarm_nf_ros.ros.scene import Shape
 from swarm_nf_ros.world import MOVES, Action
 
@@ -53,7 +53,10 @@ class MessageError(SwarmNfError, ValueError):
 
 _NS = 1_000_000_000
 _MOVE_INDEX = {move: j for j, move in enumerate(MOVES)}
-_STATUS_VALUES = frozenset(float(s) for s in Status)
+_STATUS_VALUES = frozenset(
+    [float(s) for s in Status]
+    + [float(s + CRASH_FLAG) for s in (Status.TRAVELLING, Status.TRUNCATED)]
+)
 
 
 def stamp(ns: int) -> Time:
@@ -125,7 +128,7 @@ def checked_pose_list(
     return poses
 
 
-def checked_reward(msg: Vector3Stamped) -> tuple[int, float, Status, int]:
+def checked_reward(msg: Vector3Stamped) -> tuple[int, float, Status, int, bool]:
     """:func:`reward_from_msg`, refused (:class:`MessageError`) unless the reward is finite,
     the status one of :class:`Status` and the episode a whole number >= 1."""
     v = msg.vector
@@ -183,21 +186,26 @@ def poses_from_cdr(cdr: bytes) -> tuple[int, list[tuple[float, float]]]:
     return int(sec) * _NS + int(nanosec), poses
 
 
-def reward_msg(ns: int, reward: float, status: Status, episode: int) -> Vector3Stamped:
-    """x: the reward r_t, y: the :class:`Status`, z: the episode number."""
+def reward_msg(
+    ns: int, reward: float, status: Status, episode: int, crashed: bool = False
+) -> Vector3Stamped:
+    """x: the reward r_t, y: the :class:`Status` (plus :data:`CRASH_FLAG` if the move was a
+    crash), z: the episode number."""
     msg = Vector3Stamped()
     msg.header.stamp = stamp(ns)
     msg.header.frame_id = FRAME_ID
     msg.vector.x = float(reward)
-    msg.vector.y = float(status)
+    msg.vector.y = float(status + CRASH_FLAG if crashed else status)
     msg.vector.z = float(episode)
     return msg
 
 
-def reward_from_msg(msg: Vector3Stamped) -> tuple[int, float, Status, int]:
-    """(stamp ns, reward, status, episode)."""
+def reward_from_msg(msg: Vector3Stamped) -> tuple[int, float, Status, int, bool]:
+    """(stamp ns, reward, status, episode, crashed)."""
     v = msg.vector
-    return stamp_ns(msg.header.stamp), v.x, Status(int(v.y)), int(v.z)
+    code = int(v.y)
+    return stamp_ns(msg.header.stamp), v.x, Status(code & ~CRASH_FLAG), int(v.z), bool(
+        code & CRASH_FLAG)
 
 
 def action_msg(ns: int, action: Action) -> TwistStamped:

@@ -155,6 +155,7 @@ class SendReward:
     reward: float
     status: Status
     episode: int
+    crashed: bool = False
 
 
 @dataclass(slots=True)
@@ -467,7 +468,7 @@ class Lockstep:
 
     def _step(self, now: float, out: list[Output]) -> None:
         world = self.world
-        _obs, rewards, terms, truncs, _ = world.step(self._actions)
+        _obs, rewards, terms, truncs, infos = world.step(self._actions)
         self.t += 1
         ns = self.ns
         arrived = []
@@ -478,7 +479,7 @@ class Lockstep:
                 else Status.TRUNCATED if truncs[name]
                 else Status.TRAVELLING
             )
-            out.append(SendReward(i, ns, r, status, self.episode))
+            out.append(SendReward(i, ns, r, status, self.episode, infos[name].crash))
             if terms[name]:
                 arrived.append(i)
         self._send_state(ns, out)

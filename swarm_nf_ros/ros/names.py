@@ -11,6 +11,7 @@ from enum import IntEnum
 
 __all__ = [
     "CLOCK",
+    "CRASH_FLAG",
     "EPISODE",
     "MARKERS",
     "POSES",
@@ -52,6 +53,12 @@ class Status(IntEnum):
     """Reached the goal (terminal); the episode is over for this agent."""
     TRUNCATED = 3
     """The episode was cut at the step cap (not terminal); do not act."""
+
+
+CRASH_FLAG = 4
+"""Added to ``reward.vector.y`` on a TRAVELLING or TRUNCATED step whose move the world judged a
+crash (the agent stayed where it was): y is 5 or 7 then. The learner is told, not left to guess
+(``crash_critic: skip``)."""
 
 
 def agent_name(index: int) -> str:

@@ -35,7 +35,7 @@ MAX_UNPAIRED_POSES = 256
 X = TypeVar("X")
 """What the agent keeps of a pose message (its observation)."""
 
-_Reward = tuple[int, float, Status, int]
+_Reward = tuple[int, float, Status, int, bool]
 
 
 @dataclass(slots=True)
@@ -48,6 +48,8 @@ class Paired(Generic[X]):
     status: Status
     episode: int
     x: X
+    crashed: bool = False
+    """The world judged the move a crash (the agent stayed where it was)."""
 
 
 class StampPairing(Generic[X]):
@@ -92,13 +94,15 @@ class StampPairing(Generic[X]):
             return ns <= self._newest_reward + self.horizon * self.period_ns
         return True
 
-    def add_reward(self, ns: int, reward: float, status: Status, episode: int) -> list[Paired[X]]:
+    def add_reward(
+        self, ns: int, reward: float, status: Status, episode: int, crashed: bool = False
+    ) -> list[Paired[X]]:
         """A reward as the world sent it; returns the steps now complete, in order."""
         rewards = self._rewards
         if not self._acceptable(ns) or any(r[0] == ns for r in rewards):
             self.refused_rewards += 1
             return []
-        bisect.insort(rewards, (ns, reward, status, episode), key=lambda r: r[0])
+        bisect.insort(rewards, (ns, reward, status, episode, crashed), key=lambda r: r[0])
         if len(rewards) > self.max_unpaired:
             rewards.pop()
             self.refused_rewards += 1
@@ -122,7 +126,7 @@ class StampPairing(Generic[X]):
         out: list[Paired[X]] = []
         rewards, poses = self._rewards, self._poses
         while rewards and rewards[0][0] in poses:
-            ns, reward, status, episode = rewards.pop(0)
+            ns, reward, status, episode, crashed = rewards.pop(0)
             x = poses.pop(ns)
             self._paired_ns = ns
             for old in [k for k in poses if k < ns]:
@@ -133,5 +137,5 @@ class StampPairing(Generic[X]):
                 continue  # joined mid-episode: wait for the next start
             elif status is not Status.TRAVELLING:
                 self.in_episode = False  # arrived or truncated: the episode is over for it
-            out.append(Paired(ns, reward, status, episode, x))
+            out.append(Paired(ns, reward, status, episode, x, crashed))
         return out

@@ -59,17 +59,19 @@ class RejoinGate(Generic[X]):
         """The world's event this process came back on, once it has come."""
         self.pairing: StampPairing[X] = StampPairing()
         self._from_ns = 0
-        self._rewards: deque[tuple[int, float, Status, int]] = deque(maxlen=max_kept)
+        self._rewards: deque[tuple[int, float, Status, int, bool]] = deque(maxlen=max_kept)
         self._poses: dict[int, X] = {}
         self._max_kept = max_kept
 
-    def add_reward(self, ns: int, reward: float, status: Status, episode: int) -> list[Paired[X]]:
+    def add_reward(
+        self, ns: int, reward: float, status: Status, episode: int, crashed: bool = False
+    ) -> list[Paired[X]]:
         if self.back is None:
-            self._rewards.append((ns, reward, status, episode))
+            self._rewards.append((ns, reward, status, episode, crashed))
             return []
         if ns < self._from_ns:
             return []
-        return self.pairing.add_reward(ns, reward, status, episode)
+        return self.pairing.add_reward(ns, reward, status, episode, crashed)
 
     def add_pose(self, ns: int, x: X) -> list[Paired[X]]:
         if self.back is None:

@@ -298,7 +298,7 @@ class WorldNode(Node):
         for out in outputs:
             if type(out) is SendReward:
                 self._reward_pubs[out.index].publish(
-                    convert.reward_msg(out.ns, out.reward, out.status, out.episode))
+                    convert.reward_msg(out.ns, out.reward, out.status, out.episode, out.crashed))
             elif type(out) is SendState:
                 self._poses_pub.publish(convert.poses_msg(out.ns, out.positions))
                 self._clock_pub.publish(convert.clock_msg(out.ns))  # no agent waits for it

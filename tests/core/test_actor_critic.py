@@ -241,6 +241,32 @@ def test_repeat_heat_warms_a_state_the_trial_keeps_returning_to():
     assert learner.act(greedy=True) == 0  # argmax is not affected
 
 
+@pytest.mark.parametrize("heat_rules", ["all", "actor"])
+def test_heat_rules_actor_leaves_a_place_revisited_at_another_offset_cold(heat_rules):
+    """Rule groups: the product over (x, y, dx, dy) carries the actor and half the critic, the
+    position's own rules the other half of the critic. Ten decisions at offset (1, 0) fire the
+    position's rule at (4, 4) as much as the product's; at offset (-2, 2) the place is the same
+    and the product's rule there has never fired."""
+    config = LearnerConfig(
+        actions="combined", sigma=0.5, temperature=0.1, repeat_heat=1.0, heat_rules=heat_rules,
+        inputs="position+neighbour", neighbour_sigma=1.0, neighbour_rules="product+position-critic",
+    )
+    learner = FuzzyActorCritic(config, 4, np.random.default_rng(0))
+    here, other = [4.0, 4.0, 1.0, 0.0], [4.0, 4.0, -2.0, 2.0]
+    learner.reset(other)  # grows the product's rule at the other offset
+    learner.reset(here)
+    learner.set_weights(w=[[1.0, 0.0, 0.0, 0.0]] * learner.net.n_rules)
+    cold_here, cold_other = learner.probabilities(here), learner.probabilities(other)
+    for _ in range(10):
+        learner.act()
+    assert learner.probabilities(here)[0] < 0.9 * cold_here[0]  # heated under both rules
+    warmed = learner.probabilities(other)[0]
+    if heat_rules == "actor":
+        assert warmed == pytest.approx(cold_other[0], rel=1e-3)
+    else:
+        assert warmed < 0.9 * cold_other[0]  # the position's rule heats the other offset
+
+
 def test_repeat_heat_must_not_be_negative():
     with pytest.raises(ConfigError, match="repeat_heat"):
         LearnerConfig(repeat_heat=-1.0)

@@ -35,7 +35,7 @@ def test_poses_round_trip():
 
 def test_reward_round_trip():
     msg = convert.reward_msg(7, -1.5, Status.ARRIVED, 3)
-    assert convert.reward_from_msg(msg) == (7, -1.5, Status.ARRIVED, 3)
+    assert convert.reward_from_msg(msg) == (7, -1.5, Status.ARRIVED, 3, False)
 
 
 @pytest.mark.parametrize("action", [0, 1, 2, 3, None])
@@ -133,7 +133,8 @@ def test_a_pose_in_another_frame_is_refused():
 
 
 @pytest.mark.parametrize(("field", "value", "message"), [
-    ("x", float("nan"), "not finite"), ("y", 7.0, "not a status: 7.0"),
+    ("x", float("nan"), "not finite"), ("y", 8.0, "not a status: 8.0"),
+    ("y", 6.0, "not a status: 6.0"), ("y", 4.0, "not a status"),
     ("y", 1.5, "not a status"), ("z", 0.0, "not an episode number"),
     ("z", float("inf"), "not an episode number"),
 ])
@@ -143,7 +144,16 @@ def test_rewards_that_cannot_be_the_worlds_are_refused(field, value, message):
     with pytest.raises(convert.MessageError, match=message):
         convert.checked_reward(msg)
     assert convert.checked_reward(convert.reward_msg(5, -1.0, Status.ARRIVED, 2)) == (
-        5, -1.0, Status.ARRIVED, 2)
+        5, -1.0, Status.ARRIVED, 2, False)
+
+
+@pytest.mark.parametrize("status", [Status.TRAVELLING, Status.TRUNCATED])
+def test_a_crash_travels_with_the_reward_as_a_flag_on_the_status(status):
+    msg = convert.reward_msg(5, -10.0, status, 2, crashed=True)
+    assert msg.vector.y == float(status) + 4
+    assert convert.checked_reward(msg) == (5, -10.0, status, 2, True)
+    assert convert.checked_reward(convert.reward_msg(5, -10.0, status, 2)) == (
+        5, -10.0, status, 2, False)
 
 
 def test_an_event_with_a_key_too_many_or_not_named_episode_is_refused():

@@ -22,14 +22,17 @@ from swarm_nf_ros.ros.lockstep import (
     SendState,
 )
 from swarm_nf_ros.ros.names import Status
+from swarm_nf_ros.world import StepInfo
 
 PERIOD = 100_000_000  # the default step period, ns
 MOVE = 3  # any grid move: the fake world only tells moves from stays
+WALL = 0  # the move the fake world calls a crash: the agent stays where it was
 
 
 class LineWorld:
     """Agent i walks along y = i and arrives after ``arrive_after[i]`` moves (a stay does not
-    count); an episode is cut at ``max_steps``. Records the actions of every step."""
+    count, and :data:`WALL` is a crash); an episode is cut at ``max_steps``. Records the
+    actions of every step."""
 
     def __init__(self, arrive_after, max_steps=50):
         self.arrive_after = list(arrive_after)
@@ -52,17 +55,19 @@ class LineWorld:
     def step(self, actions):
         self.steps.append(dict(actions))
         self.step_count += 1
-        terms, truncs, rewards = {}, {}, {}
+        terms, truncs, rewards, infos = {}, {}, {}, {}
         for a in self.agents:
             i = self.possible_agents.index(a)
-            if actions.get(a) is not None:
+            crash = actions.get(a) == WALL
+            if actions.get(a) is not None and not crash:
                 self._moves[a] += 1
                 self.positions[a] = (float(self._moves[a]), float(i))
             terms[a] = self._moves[a] >= self.arrive_after[i]
             truncs[a] = self.step_count >= self.max_steps and not terms[a]
-            rewards[a] = 1.0 if terms[a] else -0.1
+            rewards[a] = 1.0 if terms[a] else -1.0 if crash else -0.1
+            infos[a] = StepInfo(crash, terms[a], None)
         self.agents = [a for a in self.agents if not (terms[a] or truncs[a])]
-        return {}, rewards, terms, truncs, {}
+        return {}, rewards, terms, truncs, infos
 
 
 def _machine(arrive_after=(5, 5), episodes=1, max_steps=50, **config):
@@ -138,6 +143,18 @@ def test_a_step_is_taken_once_every_travelling_agent_has_acted_on_it():
         SendState(PERIOD, ((1.0, 0.0), (0.0, 1.0))),
     ]
     assert lockstep.t == 1 and lockstep.awaited == {"agent_0", "agent_1"}
+
+
+def test_the_worlds_crash_goes_out_with_the_reward_and_a_timed_out_stay_is_none():
+    lockstep, _ = _started(max_steps=2, action_timeout=1.0)
+    lockstep.on_action(0.2, 0, 0, WALL)
+    out = lockstep.on_action(0.3, 1, 0, MOVE)
+    assert [(o.index, o.status, o.crashed) for o in out if isinstance(o, SendReward)] == [
+        (0, Status.TRAVELLING, True), (1, Status.TRAVELLING, False)]
+    lockstep.on_action(0.4, 0, PERIOD, WALL)  # agent_1 times out: a stay, not a crash
+    out = lockstep.tick(2.0)
+    assert [(o.index, o.status, o.crashed) for o in out if isinstance(o, SendReward)] == [
+        (0, Status.TRUNCATED, True), (1, Status.TRUNCATED, False)]
 
 
 def test_late_duplicate_and_wrongly_stamped_actions_are_ignored():
