@@ -330,11 +330,13 @@ def cmd_compare(args: argparse.Namespace) -> int:
 def _print_convergence(
     curves: dict[str, Sequence[Sequence[int]]], threshold: float, window: int
 ) -> None:
-    """Per file and run: mean steps per trial, and the first trial whose ``window``-trial mean
-    is at or below ``threshold``; with two files, permutation p-values of the differences."""
+    """Per file and run: mean steps per trial, and the first trial at which the mean of the
+    ``window`` trials ending there is at or below ``threshold``; with two files, permutation
+    p-values of the differences."""
     from swarm_nf_ros.stats import permutation_p, trials_to_reach
 
-    print(f"convergence: first trial whose {window}-trial mean steps <= {threshold:g} "
+    print(f"convergence: first trial at which the mean of the {window} trials ending there "
+          f"is <= {threshold:g} steps "
           f"(never: shown as -, counted as the trial count + 1 in the test)")
     means: dict[str, list[float]] = {}
     reach: dict[str, list[float]] = {}

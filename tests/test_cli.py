@@ -98,9 +98,9 @@ def test_compare_draws_two_results_in_one_png(tmp_path, capsys, monkeypatch):
     assert seen["title"] == "Fig. 7" and "wrote" in capsys.readouterr().out
     assert main(["compare", a, b, "--out", str(out), "--window", "2", "--threshold", "85"]) == 0
     printed = capsys.readouterr().out
-    # 2-trial means: a [510, 90] and [445, 75.5]; b [390, 69.5].
-    assert "paper-b-individual: trials to converge per run [- 2], median 3" in printed
-    assert "paper-b-swarm: trials to converge per run [2], median 2" in printed
+    # 2-trial means, ending at trials 2 and 3: a [510, 90] and [445, 75.5]; b [390, 69.5].
+    assert "paper-b-individual: trials to converge per run [- 3], median 3.5" in printed
+    assert "paper-b-swarm: trials to converge per run [3], median 3" in printed
     assert "permutation p" in printed
 
 
