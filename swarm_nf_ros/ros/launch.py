@@ -68,7 +68,8 @@ class LaunchOptions:
     """Record the run into ``bag_root/bag_name``; None records nothing."""
     bag_name: str = ""
     background_recorder: bool = True
-    """As processes: the recorder runs in SCHED_IDLE once matched (its ``background``)."""
+    """As processes: the recorder runs in SCHED_IDLE once matched while it keeps up (its
+    ``background``; swarm_nf_ros.ros.recorder_priority)."""
     allow_foreign_publishers: bool = False
     """A foreign publisher on a topic of the run is logged and counted instead of stopping it."""
     recorder_params: dict[str, Any] = field(default_factory=dict)
@@ -142,13 +143,6 @@ def check_capacity(n_agents: int, in_process: bool, available_mib: float | None)
             + f"), only {available_mib:.0f} MiB are available")
 
 
-BUSY_CPU = 0.4
-"""A background recorder (SCHED_IDLE) runs only on idle cores, and the world waits for it when it
-falls behind, so on a machine whose cores other work keeps busy it slows the whole run. So
-``swarm-nf run`` records in the background only where, just before it starts, less than this
-fraction of the CPU is busy."""
-
-
 def cpu_ticks() -> list[int] | None:
     """The machine's CPU time so far in jiffies, from the first line of Linux's /proc/stat:
     user, nice, system, idle, iowait, irq, softirq, steal; None where there is none."""
@@ -158,17 +152,6 @@ def cpu_ticks() -> list[int] | None:
     except (OSError, ValueError):
         return None
     return ticks if len(ticks) == 8 else None
-
-
-def cpu_busy(seconds: float) -> float | None:
-    """The fraction of all cores' time spent busy over ``seconds`` (Linux /proc/stat), or None."""
-    before = cpu_ticks()
-    time.sleep(seconds)
-    after = cpu_ticks()
-    if before is None or after is None or sum(after) <= sum(before):
-        return None
-    idle = (after[3] + after[4]) - (before[3] + before[4])  # idle + iowait
-    return 1.0 - idle / (sum(after) - sum(before))
 
 
 def _probe_domain(domain_id: int, wait_s: float) -> bool:
@@ -248,8 +231,10 @@ def _report_file(opts: LaunchOptions, node: str) -> str:
 
 def _recorder_params(opts: LaunchOptions) -> dict[str, Any]:
     assert opts.bag_root is not None
-    # The recorder's progress counts the agents' diagnostics with their period.
+    # The recorder's progress counts the agents' diagnostics and the world's markers with
+    # their periods.
     every = {k: v for k, v in opts.agent_params.items() if k == "diagnostics_every"}
+    every.update((k, v) for k, v in opts.world_params.items() if k == "marker_every")
     return {"bag_root": str(opts.bag_root.resolve()), "bag_name": opts.bag_name,
             **every, **opts.recorder_params}
 
@@ -598,15 +583,20 @@ def _guard_reports(
     return tuple(foreign), refused
 
 
-def _recorder_failure(log: Path, code: int | None) -> str:
-    """Why the recorder ended mid-run: the one line it printed, else its exit status."""
+def _recorder_said(log: Path, code: int | None) -> str:
+    """Why the recorder failed: the one line it printed (messages lost, a full disk), else
+    its exit status."""
     try:
         lines = log.read_text(errors="replace").splitlines()
     except OSError:
         lines = []
     said = [line.removeprefix("ERROR: ") for line in lines if line.startswith("ERROR: recorder: ")]
-    why = said[-1] if said else f"recorder failed ({_describe_exit(code)}); log: {log}"
-    return f"{why}; the run was stopped"
+    return said[-1] if said else f"recorder failed ({_describe_exit(code)}); log: {log}"
+
+
+def _recorder_failure(log: Path, code: int | None) -> str:
+    """Why the recorder ended mid-run."""
+    return f"{_recorder_said(log, code)}; the run was stopped"
 
 
 def _report(
@@ -661,8 +651,10 @@ def _report(
     if report.error:
         print(f"ERROR: world: {report.error}", file=sys.stderr)
     for name, code in failed.items():
-        print(f"ERROR: {name} failed ({_describe_exit(code)}); log: "
-              f"{opts.out_dir / 'logs' / (name + '.log')}", file=sys.stderr)
+        node_log = opts.out_dir / "logs" / (name + ".log")
+        print("ERROR: " + (_recorder_said(node_log, code) if name == "recorder" else
+                           f"{name} failed ({_describe_exit(code)}); log: {node_log}"),
+              file=sys.stderr)
     return 1 if failed or report.error else 0
 
 
@@ -707,12 +699,6 @@ def launch(opts: LaunchOptions) -> int:
         f"{'in one process' if opts.in_process else 'as processes'}, {exp.episodes} episodes, "
         f"seed {exp.seed}, ROS_DOMAIN_ID={domain_id}"
     )
-    if opts.bag_root is not None and not opts.in_process and opts.background_recorder:
-        busy = cpu_busy(0.25)
-        if busy is not None and busy >= BUSY_CPU:
-            print(f"the CPU is busy ({busy:.0%} of {os.cpu_count()} cores): the recorder runs "
-                  "at normal priority")
-            opts = dataclasses.replace(opts, background_recorder=False)
     if opts.foxglove is not None and opts.in_process:
         raise SwarmNfError("--foxglove starts the bridge as a process of its own: it runs "
                            "without --in-process")

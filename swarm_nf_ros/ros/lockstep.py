@@ -13,12 +13,22 @@ sim time of its own, so stamps never repeat. In ``mode: realtime`` the world ste
 :meth:`Lockstep.realtime_step` is called (the node's ``rate_hz`` timer) with each agent's latest
 action.
 
-With a recorder (``recorder`` and ``recorder_window`` > 0, lockstep only) the world also holds a
-step while it would run more than ``recorder_window`` steps ahead of the last step the recorder
-reports written (:meth:`Lockstep.on_progress`): a recorder short of CPU then slows the run
-instead of falling further behind than the writers' history and losing messages. A recorder that
-reports nothing for ``recorder_timeout`` seconds while the world holds is no longer waited for
-(one warning).
+With a recorder (``recorder`` and ``recorder_window`` > 0, lockstep only) the world also holds
+what would overrun a writer's history past what the recorder reports written on every topic
+(:meth:`Lockstep.on_progress`; swarm_nf_ros.ros.recorder_progress): a recorder short of CPU
+then slows the run instead of losing messages. It holds
+
+- a step while it would run more than ``recorder_window`` steps ahead of that progress (the
+  per-step writers keep :data:`~swarm_nf_ros.ros.names.STEP_HISTORY` steps; the frames of
+  /swarm/markers come at most one a step);
+- a step while the events sent past the progress, and as many as one step can send, would be
+  more than the events' writer keeps (:data:`~swarm_nf_ros.ros.names.EVENT_HISTORY`): short
+  episodes send several a step;
+- an episode's start while the progress has not reached the last episode's start: the arena's
+  markers, which the next start replaces, have a writer that keeps one.
+
+A recorder that reports nothing for ``recorder_timeout`` seconds while the world holds is not
+waited for (one warning) until it reports again.
 
 With ``respawn`` (lockstep only; ``swarm-nf run --respawn K``) an agent whose process is gone
 (:meth:`Lockstep.on_agent_lost`: its action writer lost its DDS liveliness) holds the lockstep:
@@ -31,6 +41,7 @@ aborted.
 from __future__ import annotations
 
 import math
+from collections import deque
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from enum import Enum
@@ -48,8 +59,8 @@ from swarm_nf_ros.ros.events import (
     RunAborted,
     RunFinished,
 )
-from swarm_nf_ros.ros.names import STEP_HISTORY, Status
-from swarm_nf_ros.world import Action, Position
+from swarm_nf_ros.ros.names import EVENT_HISTORY, STEP_HISTORY, Status
+from swarm_nf_ros.world import Action, Position, StepInfo
 
 __all__ = [
     "Done",
@@ -89,7 +100,8 @@ class LockstepConfig:
     recorder_window: int = 90
     """Steps the world may run ahead of the recorder's progress; 0 never waits for it."""
     recorder_timeout: float = 5.0
-    """Wall seconds the world holds for a silent recorder before it stops waiting for it."""
+    """Wall seconds the world holds for a silent recorder before it steps on without it (until
+    it reports again)."""
     respawn: bool = False
     """Hold the lockstep while an agent's process is missing, until a new one is back (lockstep
     only; ``swarm-nf run --respawn``); it may stay missing for ``start_timeout``."""
@@ -137,7 +149,8 @@ class LockstepWorld(Protocol):
     def reset(self) -> object: ...
 
     def step(self, actions: dict[str, Action]) -> tuple[
-        object, Mapping[str, float], Mapping[str, bool], Mapping[str, bool], object
+        object, Mapping[str, float], Mapping[str, bool], Mapping[str, bool],
+        Mapping[str, StepInfo],
     ]: ...
 
 
@@ -235,8 +248,17 @@ class Lockstep:
         self._latest: dict[str, Action] = {}
         self._recorded_t = -1
         """The last step the recorder reports written."""
+        self._recorded_ns = -1
         self._recorded_at = now
         self._held_since: float | None = None
+        self._held_start = False
+        """What is held for the recorder is the next episode's start, not a step."""
+        self._sent_events: deque[int] = deque()
+        """With a recorder window: the stamps of the events sent past the recorder's progress."""
+        self._events_per_step = min(len(self.names) + 3, EVENT_HISTORY)
+        """At most: every agent's arrival, the episode's end, the run's end, the next start."""
+        self._start_ns = 0
+        """The stamp of the current episode's start."""
         self.missing: dict[int, float] = {}
         """Under ``respawn``: the agents whose process is gone, and since when."""
         self.returns = [0] * len(self.names)
@@ -295,7 +317,8 @@ class Lockstep:
             quiet = now - max(self._held_since, self._recorded_at)
             if quiet > self.config.recorder_timeout:
                 out.append(Log("warning", f"the recorder reported nothing for {quiet:.1f} s: "
-                               "stepping on without waiting for it (it may lose messages)"))
+                               "stepping on without waiting for it until it reports again (it "
+                               "may lose messages)"))
                 self.gated = False
                 self._release(now, out)
         return out
@@ -322,10 +345,17 @@ class Lockstep:
         """The recorder has written everything up to the stamp ``recorded_ns`` (on the topics
         swarm_nf_ros.ros.recorder_progress counts)."""
         out: list[Output] = []
-        self._recorded_t = recorded_ns // self._period
+        self._recorded_ns = max(self._recorded_ns, recorded_ns)
+        self._recorded_t = self._recorded_ns // self._period
         self._recorded_at = now
+        sent = self._sent_events
+        while sent and sent[0] <= self._recorded_ns:
+            sent.popleft()
+        if self.config.gated and not self.gated and self.phase is Phase.RUNNING:
+            self.gated = True  # it reports again after a silence: wait for it again
+            out.append(Log("info", "the recorder reports again: waiting for it again"))
         if self._held_since is not None and self.phase is Phase.RUNNING and (
-            not self._ahead_of_recorder()
+            not (self._start_ahead() if self._held_start else self._ahead_of_recorder())
         ):
             self._release(now, out)
         return out
@@ -343,8 +373,8 @@ class Lockstep:
         self.missing[index] = now
         out.append(Log("warning", f"{self.names[index]} missing: holding the lockstep at "
                        f"episode {self.episode}, step {self.world.step_count} until it is back"))
-        out.append(SendEvent(self.ns, AgentMissing(
-            self.episode, index, self.world.step_count, self.config.start_timeout)))
+        self._event(self.ns, AgentMissing(
+            self.episode, index, self.world.step_count, self.config.start_timeout), out)
         return out
 
     def on_agent_alive(self, now: float, index: int) -> list[Output]:
@@ -370,7 +400,7 @@ class Lockstep:
         )
         out.append(Log("info", f"{name} back (new process {back.returns}) after "
                        f"{back.held_s:.1f} s held, at episode {self.episode}, step {back.step}"))
-        out.append(SendEvent(self.ns, back))
+        self._event(self.ns, back, out)
         self._missed[index] = 0
         self._go_on(now, out)
         return out
@@ -409,8 +439,8 @@ class Lockstep:
         self.world.reset()
         self.timeouts = 0
         self._arrivals = [None] * len(self.names)
-        ns = self.ns
-        out.append(SendEvent(ns, EpisodeStarted(self.episode, 0)))
+        ns = self._start_ns = self.ns
+        self._event(ns, EpisodeStarted(self.episode, 0), out)
         for i in range(len(self.names)):
             out.append(SendReward(i, ns, 0.0, Status.START, self.episode))
         self._send_state(ns, out)
@@ -441,9 +471,24 @@ class Lockstep:
         self._waiting.clear()
         self._advance(now, out)
 
+    def _event(self, ns: int, event: Event, out: list[Output]) -> None:
+        out.append(SendEvent(ns, event))
+        if self.config.gated:
+            self._sent_events.append(ns)
+
     def _ahead_of_recorder(self) -> bool:
-        """The next step would be more than ``recorder_window`` steps past the recorder's."""
-        return self.gated and self.t + 1 - self._recorded_t > self.config.recorder_window
+        """The next step would be more than ``recorder_window`` steps past the recorder's
+        progress, or could send more events past it than the events' writer keeps."""
+        if not self.gated:
+            return False
+        return (self.t + 1 - self._recorded_t > self.config.recorder_window
+                or len(self._sent_events) + self._events_per_step > EVENT_HISTORY)
+
+    def _start_ahead(self) -> bool:
+        """The next episode's start would replace the arena's markers of this one (a writer
+        that keeps one) before the recorder has written them: its progress is short of this
+        episode's start."""
+        return self.gated and self._recorded_ns < self._start_ns
 
     def _advance(self, now: float, out: list[Output]) -> None:
         """Step, unless that would run too far ahead of the recorder: then hold until it
@@ -459,8 +504,13 @@ class Lockstep:
         self._step(now, out)
 
     def _release(self, now: float, out: list[Output]) -> None:
-        """Take the step that was held for the recorder (unless an agent is missing)."""
+        """Take the step, or start the episode, that was held for the recorder (a step not
+        while an agent is missing)."""
         self._held_since = None
+        if self._held_start:
+            self._held_start = False
+            self._start_episode(now, out)
+            return
         if self.missing:
             self._stalled = True
             return
@@ -485,7 +535,7 @@ class Lockstep:
         self._send_state(ns, out)
         for i in arrived:
             self._arrivals[i] = world.step_count
-            out.append(SendEvent(ns, AgentArrived(self.episode, i, world.step_count)))
+            self._event(ns, AgentArrived(self.episode, i, world.step_count), out)
         if world.agents:
             self._await_actions(now)
         else:
@@ -504,9 +554,12 @@ class Lockstep:
             timeouts=self.timeouts,
         )
         self.records.append(record)
-        out.append(SendEvent(self.ns, EpisodeEnded(record)))
+        self._event(self.ns, EpisodeEnded(record), out)
         if self.episode >= self.episodes:
             self._finish(out)
+        elif self._start_ahead():
+            self._held_since, self._held_start = now, True
+            self.holds += 1
         else:
             self._start_episode(now, out)
 
@@ -514,7 +567,7 @@ class Lockstep:
 
     def _finish(self, out: list[Output]) -> None:
         self.phase = Phase.DONE
-        out.append(SendEvent(self.ns, RunFinished(self.episode, self.t)))
+        self._event(self.ns, RunFinished(self.episode, self.t), out)
         held = f" (held {self.holds} times for the recorder)" if self.holds else ""
         out.append(Log("info", f"finished {self.episode} episodes, {self.t} steps{held}"))
         out.append(Done(None))
@@ -523,5 +576,5 @@ class Lockstep:
         self.phase = Phase.DONE
         self.error = error
         out.append(Log("error", error))
-        out.append(SendEvent(self.ns, RunAborted(error, self.episode)))
+        self._event(self.ns, RunAborted(error, self.episode), out)
         out.append(Done(error))

@@ -13,6 +13,7 @@ __all__ = [
     "CLOCK",
     "CRASH_FLAG",
     "EPISODE",
+    "EVENT_HISTORY",
     "MARKERS",
     "POSES",
     "RECORDER_PROGRESS",
@@ -35,6 +36,9 @@ RECORDER_PROGRESS = "/recorder/progress"
 STEP_HISTORY = 100
 """Samples a per-step writer keeps (the depth of the "step" QoS): how far a reader may fall
 behind before it loses messages, so the bound of the world's ``recorder_window``."""
+
+EVENT_HISTORY = 100
+"""Episode events the world's writer keeps (the depth of the events' QoS)."""
 
 _REWARD = "reward"
 _ACTION = "action"

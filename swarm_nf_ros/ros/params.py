@@ -61,7 +61,7 @@ _WORLD_PARAMS: dict[str, tuple[Any, str]] = {
     "recorder_window": (90, "steps the world may run ahead of what the recorder has written "
                         "(below the writers' 100-step history); 0: never wait for it"),
     "recorder_timeout": (5.0, "wall seconds the world waits on a recorder that writes nothing "
-                         "before it steps on without waiting for it again"),
+                         "before it steps on without waiting for it, until it reports again"),
     "marker_every": (10, "publish the agents' markers on /swarm/markers every this many steps "
                      "(and at each episode's end); 0: none (the arena's still once per episode)"),
     "respawn": (False, "hold the lockstep while an agent's process is gone, until a new one "
@@ -91,13 +91,18 @@ _RECORDER_PARAMS: dict[str, tuple[Any, str]] = {
     "bag_root": ("msg_bags", "folder of the bags"),
     "bag_name": ("", "bag name; default <scenario>-<time>"),
     "background": (False, "once every topic is matched, run this process's threads in "
-                   "SCHED_IDLE (only for a recorder in a process of its own)"),
+                   "SCHED_IDLE while it keeps up, at normal priority while it lags (only for a "
+                   "recorder in a process of its own; where the kernel does not let it leave "
+                   "SCHED_IDLE, at normal priority)"),
     "writer_process": (False, "write the bag from a child process (for a recorder that "
                        "shares an executor with the lockstep nodes)"),
     "bag_compression": (COMPRESSIONS[0], f"chunk compression: {', '.join(COMPRESSIONS)}"),
     "world_timeout": (10.0, _WORLD_TIMEOUT),
     "diagnostics_every": (1, "the agents' diagnostics_every: the progress counts an agent's "
                           "diagnostics as written up to this many steps - 1 past the newest"),
+    "marker_every": (_WORLD_PARAMS["marker_every"][0], "the world's marker_every: the progress "
+                     "counts the frames on /swarm/markers as written up to this many steps - 1 "
+                     "past the newest"),
 }
 
 
@@ -136,6 +141,8 @@ class RecorderSettings:
     step_period_ns: int = 100_000_000
     diagnostics_every: int = 1
     """What the agents were given (swarm_nf_ros.ros.recorder_progress)."""
+    marker_every: int = 10
+    """What the world was given (swarm_nf_ros.ros.recorder_progress)."""
 
 
 @dataclass(frozen=True)
@@ -247,6 +254,7 @@ def read_recorder_settings(node: Node) -> RecorderSettings:
         world_timeout=check_world_timeout(values["world_timeout"]),
         step_period_ns=round(values["step_period"] * 1e9),
         diagnostics_every=_at_least_one("diagnostics_every", values["diagnostics_every"]),
+        marker_every=_non_negative("marker_every", values["marker_every"]),
     )
 
 

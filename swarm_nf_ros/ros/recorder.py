@@ -11,32 +11,32 @@ executor callback per message, and in one process the recorder shares its execut
 lockstep nodes. Signals do not interrupt a batch: the node scripts stop on a flag, between
 callbacks (swarm_nf_ros.ros.runtime).
 
-After each batch, and after each episode event, the recorder publishes on
-``/recorder/progress`` (not recorded) the stamp up to which it has written every per-step topic
-still being published (each topic's reader can lag the others'): the /clock, the poses, and each
-travelling agent's actions, rewards and diagnostics, the diagnostics with their period in mind
+After each batch the recorder publishes on ``/recorder/progress`` (not recorded) the stamp up
+to which it has written every topic (each topic's reader can lag the others'): the /clock, the
+poses, each travelling agent's actions, rewards and diagnostics (the diagnostics with their
+period in mind), and, told the world's ``marker_every``, the arena's markers and the frames on
+/swarm/markers and the episode events, which the rewards' statuses foretell
 (:class:`swarm_nf_ros.ros.recorder_progress.RecorderProgress`, whose docstring says which
-topics count when, and why that never waits on a topic gone silent). A lockstep world holds its
-steps while it would run more than ``recorder_window`` steps ahead of it
-(swarm_nf_ros.ros.lockstep).
-/swarm/markers does not count: its frames come every ``marker_every`` steps (a world parameter
-the recorder is not told; 0 sends none) and at an episode's end, so the writer's 100 frames
-span some ten windows of steps, and the arena's markers share the topic with a history of one,
-once per episode. /swarm/episode (a few events per episode) does not count either.
+topics count when, and why that never waits on a topic gone silent). A lockstep world holds
+what would overrun a writer's history past it (swarm_nf_ros.ros.lockstep). The progress takes
+the events from the bag's own tap, in the batch; the subscription to them serves the end of
+the run and the world's silences.
 
 DDS keeps what the recorder has received but not yet taken (up to :data:`RECORD_DEPTH` messages
-per topic); messages it reports lost (a recorder that fell further behind than the writers'
-history) are counted, logged and written into the bag's metadata (``swarm_nf.lost_messages``).
+per topic). Messages it never got (a recorder that fell further behind than the writers'
+history) are counted from the writers' sequence numbers
+(swarm_nf_ros.ros.recorder_loss, which says why not from DDS's own event), logged, and written
+into the bag's metadata (``swarm_nf.lost_messages``); the recorder then exits 1 naming them.
 
 With ``background: true`` (what ``swarm-nf run`` sets for the recorder's own process, unless
 ``--foreground-recorder``) the recorder moves every thread of its process, DDS's receive threads
-included, into Linux's SCHED_IDLE class once it has matched every topic: it then runs only on a
-core the lockstep nodes leave idle, and keeps up because the world waits for it (the progress
-topic above). It is set after start-up, not before, so that an idle-class recorder on a busy
-machine cannot hold up the start. Where other work keeps every core busy, an idle-class
-recorder slows the run instead, which is why ``swarm-nf run`` asks for it only on a CPU that is
-mostly idle (swarm_nf_ros.ros.launch). ``benchmarks/bench_ros.py`` measures what recording
-costs.
+included, into Linux's SCHED_IDLE class once it has matched every topic, and back to normal
+priority whenever it lags (swarm_nf_ros.ros.recorder_priority): in the background it runs only
+on a core the lockstep nodes leave idle, which costs them little; when other work takes every
+core it is not starved. It is set after start-up, not before, so that an idle-class recorder on
+a busy machine cannot hold up the start. Where the kernel does not let a process leave
+SCHED_IDLE (an ordinary user), it records at normal priority. ``benchmarks/bench_ros.py``
+measures what recording costs.
 """
 
 from __future__ import annotations
@@ -48,15 +48,14 @@ import struct
 import sys
 import time
 from collections.abc import Iterator, Sequence
-from functools import partial
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseArray, TwistStamped, Vector3Stamped
-from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile
+from rclpy.serialization import deserialize_message
 from rclpy.subscription import Subscription
 from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
@@ -66,9 +65,12 @@ from swarm_nf_ros.bag.description import LOST_MESSAGES, RunDescription
 from swarm_nf_ros.bag.writer import BagSink, BagWriter, QosSpec
 from swarm_nf_ros.bag.writer_process import BagWriterProcess
 from swarm_nf_ros.ros import convert
-from swarm_nf_ros.ros.events import AgentMissing, EventError, RunAborted, RunFinished
+from swarm_nf_ros.ros.events import AgentMissing, Event, EventError, RunAborted, RunFinished
+from swarm_nf_ros.ros.names import CRASH_FLAG, Status
 from swarm_nf_ros.ros.guard import PublisherGuard
 from swarm_nf_ros.ros.params import RecorderSettings, read_recorder_settings
+from swarm_nf_ros.ros.recorder_loss import LostMessages
+from swarm_nf_ros.ros.recorder_priority import PriorityWatch
 from swarm_nf_ros.ros.recorder_progress import RecorderProgress
 from swarm_nf_ros.ros.policy import FOREIGN_PUBLISHERS_KEY, Foreign, PublisherPolicy
 from swarm_nf_ros.errors import SwarmNfError, describe_os_error
@@ -91,27 +93,10 @@ from swarm_nf_ros.ros.watchdog import WorldWatchdog
 __all__ = ["RecorderNode", "default_bag_name", "main", "system_topics"]
 
 _GRACE_S = 0.5
+ARENA_NAMESPACE = b"arena"
+"""The namespace of the arena's markers (swarm_nf_ros.ros.scene), told apart from the frames."""
 RECORD_DEPTH = 5000
 DRAIN_PERIOD_S = 0.01
-
-
-def _into_background() -> str:
-    """Move every thread of this process into SCHED_IDLE (threads started later inherit it).
-
-    Returns what was done, for the log."""
-    idle = getattr(os, "SCHED_IDLE", None)
-    if idle is None or not os.path.isdir("/proc/self/task"):
-        return "background recording needs Linux's SCHED_IDLE; recording at normal priority"
-    moved = 0
-    for tid in os.listdir("/proc/self/task"):
-        try:
-            os.sched_setscheduler(int(tid), idle, os.sched_param(0))
-            moved += 1
-        except ProcessLookupError:  # a thread that ended meanwhile
-            continue
-        except OSError as exc:
-            return f"could not record in the background ({exc}); recording at normal priority"
-    return f"recording in the background (SCHED_IDLE, {moved} threads)"
 
 
 def _type_name(cls: type) -> str:
@@ -152,6 +137,37 @@ def system_topics(n_agents: int) -> list[tuple[str, type, QoSProfile]]:
     return topics
 
 
+def _reward_from_cdr(cdr: bytes) -> tuple[int, Status, int] | None:
+    """(stamp ns, status, episode) of a serialized reward (geometry_msgs/Vector3Stamped: the
+    header, then x, y, z 8-aligned; swarm_nf_ros.ros.convert.reward_msg), or None."""
+    try:
+        order = "<" if cdr[1] == 1 else ">"
+        sec, nanosec, length = struct.unpack_from(order + "iII", cdr, 4)
+        at = 16 + length
+        at += -(at - 4) % 8
+        _x, y, z = struct.unpack_from(order + "ddd", cdr, at)
+        return sec * 1_000_000_000 + nanosec, Status(int(y) & ~CRASH_FLAG), int(z)
+    except (IndexError, struct.error, ValueError, OverflowError):
+        return None
+
+
+def _marker_from_cdr(cdr: bytes) -> tuple[int, bool] | None:
+    """(stamp ns of its first marker, whether it is the arena's) of a serialized
+    visualization_msgs/MarkerArray, or None (empty, or not one)."""
+    try:
+        order = "<" if cdr[1] == 1 else ">"
+        count, sec, nanosec, length = struct.unpack_from(order + "IiII", cdr, 4)
+        at = 20 + length
+        at += -(at - 4) % 4
+        (ns_length,) = struct.unpack_from(order + "I", cdr, at)
+        namespace = cdr[at + 4:at + 3 + ns_length]
+    except (IndexError, struct.error):
+        return None
+    if not count:
+        return None
+    return sec * 1_000_000_000 + nanosec, namespace == ARENA_NAMESPACE
+
+
 def _drained(_msg: bytes) -> None:
     raise AssertionError("a recorder tap was dispatched by an executor")
 
@@ -180,8 +196,8 @@ class RecorderNode(Node):
             BagWriterProcess(s.bag_root, name, custom, s.bag_compression) if s.writer_process
             else BagWriter(s.bag_root, name, custom, s.bag_compression)
         )
-        self.lost: dict[str, int] = {}
-        """Messages DDS reported lost to the recorder, per topic (also in the bag's metadata)."""
+        self.losses = LostMessages()
+        """Messages the recorder never got, per topic (also in the bag's metadata)."""
         self._taps: list[tuple[str, Subscription]] = []
         self._tap_set: set[Subscription] = set()
         self._deferred: tuple[type, str, QoSProfile] | None = None
@@ -197,8 +213,13 @@ class RecorderNode(Node):
         self.done: Future = Future()
         self.error: str | None = None
         self._ended_at: float | None = None
-        self._last_message_at = time.monotonic()
-        self.progress = RecorderProgress(n, s.step_period_ns, s.diagnostics_every)
+        self._last_message_at = self._drained_at = time.monotonic()
+        self._lag_s = 0.0
+        """How old the oldest message of the last batch was when it was taken."""
+        self._watch: PriorityWatch | None = None
+        self.progress = RecorderProgress(n, s.step_period_ns, s.diagnostics_every,
+                                         s.marker_every)
+        self._reward_index = {reward_topic(i): i for i in range(n)}
         """What ``/recorder/progress`` reports (swarm_nf_ros.ros.recorder_progress)."""
         # The recorder keeps every message (DDS does not say who sent one) but names every
         # publisher the policy does not allow, in the log and in the bag's metadata.
@@ -214,10 +235,9 @@ class RecorderNode(Node):
         self.get_logger().info(f"recording {len(system_topics(n))} topics to {self.writer.folder}")
 
     def _tap(self, cls: type, topic: str, qos: QoSProfile) -> None:
-        tap = self.create_subscription(
-            cls, topic, _drained, _record_qos(qos), raw=True,
-            event_callbacks=SubscriptionEventCallbacks(message_lost=partial(self._on_lost, topic)),
-        )
+        # No message_lost event: losses are counted from the sequence numbers
+        # (swarm_nf_ros.ros.recorder_loss says why).
+        tap = self.create_subscription(cls, topic, _drained, _record_qos(qos), raw=True)
         self._taps.append((topic, tap))
         self._tap_set.add(tap)
 
@@ -232,22 +252,43 @@ class RecorderNode(Node):
         """Take every message the taps hold; write them in order of reception."""
         if self.done.done():
             return
+        self._drained_at = time.monotonic()
+        if self._watch is not None:
+            self._log_notices(self._watch)
         batch: list[tuple[int, int, str, bytes]] = []
+        losses, lost, oldest = self.losses, 0, None
         for topic, tap in self._taps:
+            first = True
             with tap.handle:
                 while (got := tap.handle.take_message(tap.msg_type, True)) is not None:
                     data, info = got
                     batch.append((info["received_timestamp"], len(batch), topic, data))
+                    lost += losses.taken(topic, info["publication_sequence_number"])
+                    if first:  # a tap's first message is its oldest
+                        sent = info["source_timestamp"]
+                        oldest = sent if oldest is None else min(oldest, sent)
+                        first = False
+        self._lag_s = 0.0 if oldest is None else max(0.0, (time.time_ns() - oldest) / 1e9)
+        if lost:
+            self._report_lost()
         if not batch:
             return
         batch.sort()
         progress = self.progress
-        newest: dict[str, bytes] = {}  # per counted topic, the last message of the batch
+        newest: dict[str, bytes] = {}  # per counted per-step topic, the batch's last message
+        markers: list[bytes] = []
+        rewards: list[tuple[int, bytes]] = []
+        events: list[bytes] = []
+        sparse = {MARKERS: markers, EPISODE: events} if progress.counted(MARKERS) else {}
         try:
             for received, _, topic, data in batch:
                 self.writer.write(topic, data, received)
-                if progress.counted(topic):
+                if topic in sparse:
+                    sparse[topic].append(data)
+                elif progress.counted(topic):
                     newest[topic] = data
+                    if sparse and (i := self._reward_index.get(topic)) is not None:
+                        rewards.append((i, data))
             self.writer.flush()
         except (OSError, SwarmNfError) as exc:
             self._fail(exc)
@@ -262,6 +303,15 @@ class RecorderNode(Node):
                 progress.written(topic, convert.clock_ns_from_cdr(data))
             except (IndexError, struct.error):
                 continue  # too short to be a message of this run (it is in the bag anyway)
+        for data in markers:
+            if (marker := _marker_from_cdr(data)) is not None:
+                progress.marker(*marker)
+        for i, data in rewards:
+            if (reward := _reward_from_cdr(data)) is not None and reward[1] is not Status.TRAVELLING:
+                progress.reward(i, *reward)
+        for data in events:
+            if (event := self._event_from_cdr(data)) is not None:
+                progress.event(*event)
         self._report()
 
     def _report(self) -> None:
@@ -277,19 +327,28 @@ class RecorderNode(Node):
         self.error = (f"cannot write the bag {folder}: {describe_os_error(exc)}; the partial "
                       f"bag stays there (swarm-nf bag recover {folder} OUT makes a valid one)")
         self.get_logger().error(self.error)
+        self._stop_watch()
         try:
             self.writer.close()
         except (OSError, SwarmNfError):
             pass  # the disk is still full: the records written so far are what there is
         self.done.set_result(None)
 
-    def _on_lost(self, topic: str, status: Any) -> None:
-        """DDS reports messages this reader never got (its writer no longer held them)."""
-        self.lost[topic] = status.total_count
+    def _report_lost(self) -> None:
+        """Messages the recorder never got (their writers no longer held them)."""
+        counts = ", ".join(f"{t}: {n}" for t, n in self.losses.lost.items())
         self.get_logger().warning(
-            f"lost {sum(self.lost.values())} message(s) so far ({topic}: {status.total_count}): "
-            "the recorder fell behind", throttle_duration_sec=1.0,
+            f"lost {self.losses.total} message(s) so far ({counts}): the recorder fell behind",
+            throttle_duration_sec=1.0,
         )
+
+    def _observe(self, now: float) -> tuple[float, float]:
+        """For the priority watch: seconds since the last drain, the last batch's lag."""
+        return now - self._drained_at, self._lag_s
+
+    def _log_notices(self, watch: PriorityWatch) -> None:
+        while watch.notices:
+            self.get_logger().info(watch.notices.popleft())
 
     def _join_poses(self) -> None:
         """Subscribe to the poses once this recorder has matched every other topic's publisher.
@@ -310,20 +369,29 @@ class RecorderNode(Node):
         self._deferred = None
         self._join_timer.cancel()
         if self.settings.background:
-            self.get_logger().info(_into_background())
+            self._watch = PriorityWatch(self._observe)
+            self._watch.start()
+
+    def _event_from_cdr(self, data: bytes) -> tuple[int, Event] | None:
+        """An episode event as the bag holds it, for the progress (None: not one)."""
+        try:
+            msg = deserialize_message(data, DiagnosticArray)
+        except Exception:  # rclpy raises several kinds for bytes that are not the message
+            return None
+        try:
+            return convert.event_from_msg(msg)
+        except EventError:
+            return None  # the subscription below logs it
 
     def _on_event(self, msg: DiagnosticArray) -> None:
+        """The end of the run and the world's silences (the progress takes the events from
+        the bag, in :meth:`_drain`: what it counts must be written)."""
         self._watchdog.heard(time.monotonic())
         try:
             ns, event = convert.event_from_msg(msg)
         except EventError as exc:
             self.get_logger().warning(f"ignored episode event: {exc}", throttle_duration_sec=5.0)
             return
-        if not self.done.done():
-            # An arrival (say) may be all that held the progress: nothing else may come while
-            # the world holds.
-            self.progress.event(ns, event)
-            self._report()
         if isinstance(event, AgentMissing):
             self._watchdog.quiet_for(time.monotonic(), event.wait_s)
         if isinstance(event, (RunFinished, RunAborted)) and self._ended_at is None:
@@ -359,15 +427,28 @@ class RecorderNode(Node):
     def ready_to_exit(self) -> bool:
         return True
 
+    def _stop_watch(self) -> None:
+        """Back to normal priority for good (the bag is to be finished), and the summary."""
+        watch, self._watch = self._watch, None
+        if watch is None:
+            return
+        watch.stop()
+        self._log_notices(watch)
+        summary = watch.summary(time.monotonic())
+        if summary is not None:
+            self.get_logger().info(summary)
+
     def on_shutdown(self) -> None:
         """Finalise the bag (also on Ctrl-C and SIGTERM)."""
+        self._stop_watch()
         if not self.done.done():
             self._drain()
         if not self.done.done():
-            if self.lost:
-                self.writer.set_custom(LOST_MESSAGES, json.dumps(self.lost))
-                self.error = (f"{sum(self.lost.values())} message(s) lost "
-                              f"({', '.join(f'{t}: {n}' for t, n in self.lost.items())}); "
+            lost = self.losses.lost
+            if lost:
+                self.writer.set_custom(LOST_MESSAGES, json.dumps(lost))
+                self.error = (f"{self.losses.total} message(s) lost "
+                              f"({', '.join(f'{t}: {n}' for t, n in lost.items())}); "
                               "the bag holds the rest")
             if self.guard.foreign:
                 self.writer.set_custom(FOREIGN_PUBLISHERS_KEY, json.dumps(list(self.guard.foreign)))

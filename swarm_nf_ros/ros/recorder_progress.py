@@ -50,9 +50,27 @@ an agent given a smaller one is covered a little less (by the difference, in ste
 given a larger one by ``recorder_window`` - 1 or more could hold the world until
 ``recorder_timeout``.
 
-Not covered: /swarm/markers, /swarm/episode (see swarm_nf_ros.ros.recorder); the gap between an
-agent's arrival heard and its episode's end heard, during which the next episode's messages of
-that agent do not hold the progress (the events' reader has to lag for that).
+Told the world's ``marker_every`` (K; None: neither counts), the progress also covers
+/swarm/markers and /swarm/episode. Each has writers that keep their messages in order, so what
+is written of a writer is all it sent up to the newest one written; what the progress needs to
+know is whether more is due, and it knows that from the episodes' shape:
+
+- the arena's markers go out once per episode, at its start: every start known (heard, or
+  inferred as above) holds the progress at the step before it until its arena is written;
+- the agents' frames go out at an episode's start, every K steps of it, and at its last step:
+  the progress is at most K - 1 steps past the newest frame written, and every known start and
+  end holds it at the step before until that step's frame is written (K = 0: none);
+- the events come with the rewards: a START reward (agent i, episode e) foretells e's start, an
+  ARRIVED one i's arrival, and once every agent of e has an ARRIVED or TRUNCATED reward (or an
+  arrival written), e's end at the last of their stamps. A foretold event not yet written holds
+  the progress at the step before its stamp. The world sends each of these with (or before)
+  the rewards that foretell them, so nothing not yet sent is waited for; the run's end, the
+  respawn events and the events before their rewards are not foretold.
+
+With the events counted, the next episode's messages of an agent whose arrival is heard hold
+the progress too (its episode's end is foretold before the progress passes it). Not covered:
+an agent's diagnostics before the first one is written (an agent may send none). The run's end
+written, nothing more is due.
 """
 
 from __future__ import annotations
@@ -66,12 +84,35 @@ from swarm_nf_ros.ros.events import (
     EpisodeEnded,
     EpisodeStarted,
     Event,
+    EventKind,
     RunAborted,
     RunFinished,
 )
-from swarm_nf_ros.ros.topics import CLOCK, POSES, action_topic, diagnostics_topic, reward_topic
+from swarm_nf_ros.ros.names import (
+    CLOCK,
+    EPISODE,
+    MARKERS,
+    POSES,
+    Status,
+    action_topic,
+    diagnostics_topic,
+    reward_topic,
+)
 
 __all__ = ["RecorderProgress"]
+
+_EventKey = tuple[EventKind, int, int]
+"""An episode event as the rewards foretell it: (kind, episode, agent or -1)."""
+
+
+def _key(event: Event) -> _EventKey | None:
+    if isinstance(event, EpisodeStarted):
+        return EventKind.START, event.episode, -1
+    if isinstance(event, AgentArrived):
+        return EventKind.ARRIVAL, event.episode, event.agent
+    if isinstance(event, EpisodeEnded):
+        return EventKind.END, event.record.episode, -1
+    return None
 
 
 @dataclass(slots=True)
@@ -128,14 +169,16 @@ class _Diagnostics(_Series):
 
 class RecorderProgress:
     """The recorder's progress over a run with ``n_agents`` agents (see the module docstring),
-    whose steps are ``period_ns`` apart and whose agents publish diagnostics after every
-    ``diagnostics_every``-th update."""
+    whose steps are ``period_ns`` apart, whose agents publish diagnostics after every
+    ``diagnostics_every``-th update, and whose world its markers every ``marker_every`` steps
+    (None: the markers and the events do not count)."""
 
     def __init__(self, n_agents: int, period_ns: int = 100_000_000,
-                 diagnostics_every: int = 1) -> None:
-        if period_ns <= 0 or diagnostics_every < 1:
-            raise ValueError(f"period_ns must be > 0 and diagnostics_every >= 1, got "
-                             f"{period_ns} and {diagnostics_every}")
+                 diagnostics_every: int = 1, marker_every: int | None = None) -> None:
+        if period_ns <= 0 or diagnostics_every < 1 or (marker_every or 0) < 0:
+            raise ValueError(f"period_ns must be > 0, diagnostics_every >= 1 and marker_every "
+                             f">= 0, got {period_ns}, {diagnostics_every} and {marker_every}")
+        self._n = n_agents
         self._period = period_ns
         self._span = (diagnostics_every - 1) * period_ns
         self._clock = _Series()
@@ -154,10 +197,28 @@ class RecorderProgress:
         """The stamp of the last episode's start (heard, or inferred from /clock)."""
         self.reported = -1
         """The progress last reported (:meth:`advance`); -1: none yet."""
+        self._markers = marker_every is not None
+        """Whether /swarm/markers counts (and the events: both come with ``marker_every``)."""
+        self._marker_every = marker_every or 0
+        self._frames = _Series()
+        """The agents' frames on /swarm/markers (not the arena's)."""
+        self._frames_written: set[int] = set()
+        self._arenas_written: set[int] = set()
+        self._frames_due: set[int] = set()
+        """Stamps of episode starts and ends known, whose frame is not written yet."""
+        self._arenas_due: set[int] = set()
+        """Stamps of episode starts known, whose arena is not written yet."""
+        self._foretold: dict[_EventKey, int] = {}
+        """Episode events the rewards (or arrivals) foretell and not written yet: their stamp."""
+        self._heard: set[_EventKey] = set()
+        self._finished: dict[int, dict[int, int]] = {}
+        """Per episode, the agents known to have made their last step in it, and its stamp."""
+        self._over = False
+        """The run's end is written: nothing more is expected."""
 
     def counted(self, topic: str) -> bool:
         """Whether a message on ``topic`` matters to the progress (its stamp is worth reading)."""
-        return topic in self._by_topic
+        return topic in self._by_topic or (self._markers and topic in (MARKERS, EPISODE))
 
     def newest(self, topic: str) -> int | None:
         """The newest stamp written on a counted ``topic`` (None: none yet)."""
@@ -174,6 +235,51 @@ class RecorderProgress:
             # world message past that end means the next has begun, heard of or not.
             self._start(self._ended + self._period)
 
+    def marker(self, ns: int, arena: bool) -> None:
+        """A message on /swarm/markers stamped ``ns`` is in the bag: the arena's or a frame."""
+        if not self._markers:
+            return
+        if arena:
+            self._arenas_written.add(ns)
+            self._arenas_due.discard(ns)
+        else:
+            self._frames.write(ns)
+            self._frames_written.add(ns)
+            self._frames_due.discard(ns)
+
+    def reward(self, i: int, ns: int, status: Status, episode: int) -> None:
+        """Agent ``i``'s reward stamped ``ns`` in ``episode`` is in the bag: what it says of the
+        events the world sends with it (only with the markers counted: see the docstring)."""
+        if not self._markers or self._over:
+            return
+        if status is Status.START:
+            self._foretell((EventKind.START, episode, -1), ns)
+        elif status is Status.ARRIVED:
+            self._foretell((EventKind.ARRIVAL, episode, i), ns)
+            self._finish(episode, i, ns)
+        elif status is Status.TRUNCATED:
+            self._finish(episode, i, ns)
+
+    def _foretell(self, key: _EventKey, ns: int) -> None:
+        if key not in self._heard:
+            self._foretold[key] = ns
+
+    def _finish(self, episode: int, i: int, ns: int) -> None:
+        """Agent ``i`` made its last step of ``episode`` at ``ns``: once every agent has, the
+        episode's end is foretold, and its last frame is due."""
+        if not 0 <= i < self._n:
+            return
+        done = self._finished.setdefault(episode, {})
+        done[i] = ns
+        if len(done) == self._n:
+            end = max(done.values())
+            self._foretell((EventKind.END, episode, -1), end)
+            self._due_frame(end)
+
+    def _due_frame(self, ns: int) -> None:
+        if self._marker_every and not self._over and ns not in self._frames_written:
+            self._frames_due.add(ns)
+
     def _agent(self, i: int) -> tuple[_Series, _Series, _Diagnostics] | None:
         if 0 <= i < len(self._actions):
             return self._actions[i], self._rewards[i], self._diagnostics[i]
@@ -181,6 +287,8 @@ class RecorderProgress:
 
     def event(self, ns: int, event: Event) -> None:
         """An episode event stamped ``ns`` (the world's sim time when it sent it)."""
+        if self._markers:
+            self._written_event(ns, event)
         if isinstance(event, EpisodeStarted):
             self._start(ns)
         elif isinstance(event, (EpisodeEnded, RunFinished, RunAborted)):
@@ -204,6 +312,28 @@ class RecorderProgress:
                 agent[2].wake()
                 agent[2].base, agent[2].owed = ns, None  # what the old one did not send is gone
 
+    def _written_event(self, ns: int, event: Event) -> None:
+        """What an event in the bag settles of those foretold and of the markers due."""
+        if isinstance(event, (RunFinished, RunAborted)):
+            self._over = True
+            for pending in (self._foretold, self._frames_due, self._arenas_due):
+                pending.clear()
+            return
+        key = _key(event)
+        if key is None:
+            return
+        self._heard.add(key)
+        self._foretold.pop(key, None)
+        kind, episode, agent = key
+        if kind is EventKind.ARRIVAL:
+            self._finish(episode, agent, ns)
+        elif kind is EventKind.END:
+            self._due_frame(ns)
+        # What is left of episodes long over is not needed (the rewards come in order).
+        for old in [e for e in self._finished if e < episode - 2]:
+            del self._finished[old]
+        self._heard = {k for k in self._heard if k[1] >= episode - 2}
+
     def _start(self, ns: int) -> None:
         """An episode starts at ``ns``: every agent counts again (once per episode, whether
         heard or inferred first)."""
@@ -211,6 +341,10 @@ class RecorderProgress:
             return
         self._started = ns
         self._ended = None
+        if self._markers and not self._over:
+            if ns not in self._arenas_written:
+                self._arenas_due.add(ns)
+            self._due_frame(ns)
         for action, reward, diagnostics in zip(
                 self._actions, self._rewards, self._diagnostics, strict=True):
             action.wake()
@@ -247,6 +381,13 @@ class RecorderProgress:
                     low = min(low, series.newest)
             if diagnostics.newest is not None and diagnostics.counts(latest):
                 low = min(low, diagnostics.bound(self._span, self._period))
+        if self._markers and not self._over:
+            for pending in (self._frames_due, self._arenas_due, self._foretold.values()):
+                if pending:  # written up to the step before the first one still due
+                    low = min(low, min(pending) - self._period)
+            newest = self._frames.newest
+            if self._marker_every and newest is not None:
+                low = min(low, newest + (self._marker_every - 1) * self._period)
         return low
 
     def advance(self) -> int | None:
@@ -256,4 +397,6 @@ class RecorderProgress:
         if value is None or value <= self.reported:
             return None
         self.reported = value
+        for written in (self._frames_written, self._arenas_written):
+            written.difference_update([ns for ns in written if ns < value])
         return value

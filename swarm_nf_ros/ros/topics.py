@@ -19,6 +19,7 @@ from rclpy.qos import (
 from swarm_nf_ros.ros.names import (
     CLOCK,
     EPISODE,
+    EVENT_HISTORY,
     MARKERS,
     POSES,
     RECORDER_PROGRESS,
@@ -80,7 +81,7 @@ compatible with it."""
 
 EVENT_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
-    depth=100,
+    depth=EVENT_HISTORY,
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )

@@ -125,29 +125,18 @@ def test_ros_runs_equal_the_headless_runner(
                 np.testing.assert_array_equal(ros[key], ref[key], err_msg=f"{mode} agent {i} {key}")
 
 
-@pytest.mark.parametrize("why", ["flag", "busy CPU"])
-def test_a_foreground_recorder_records_every_step(why, domain_id, tmp_path, monkeypatch, capsys):
-    """``--foreground-recorder``, or a CPU already busy when the run starts: the recorder stays
-    at normal priority (elsewhere, as processes, it records in the background) and the bag
-    holds every step."""
+def test_a_foreground_recorder_records_every_step(domain_id, tmp_path, monkeypatch):
+    """``--foreground-recorder``: the recorder stays at normal priority (elsewhere, as
+    processes, it records in the background while it keeps up) and the bag holds every step."""
     monkeypatch.setenv("ROS_DOMAIN_ID", str(domain_id))
-    flags = ["--foreground-recorder"] if why == "flag" else []
-    if why == "busy CPU":
-        monkeypatch.setattr(launch_module, "cpu_busy", lambda _seconds: 0.97)
     out = tmp_path / "run"
     assert main(["run", "--scenario", "paper-b-swarm", "--episodes", "12", "--seed", "3",
-                 "--set", "world.max_steps=300", "--out", str(out), "--quiet", *flags,
-                 "--bag-root", str(tmp_path / "bags"), "--bag-name", "fg"]) == 0
-    printed = capsys.readouterr().out
-    assert ("the CPU is busy (97% of" in printed) == (why == "busy CPU"), printed
+                 "--set", "world.max_steps=300", "--out", str(out), "--quiet",
+                 "--foreground-recorder", "--bag-root", str(tmp_path / "bags"),
+                 "--bag-name", "fg"]) == 0
     log = (out / "logs" / "recorder.log").read_text()
     assert "background" not in log, log[-2000:]
     _assert_every_step_recorded(tmp_path / "bags" / "fg")
-
-
-def test_cpu_busy_is_a_fraction_of_the_machine():
-    busy = launch_module.cpu_busy(0.05)
-    assert busy is not None and 0.0 <= busy <= 1.0
 
 
 def _assert_every_step_recorded(bag: Path) -> None:
@@ -329,12 +318,9 @@ def _run_with_recorder_stopped(domain_id: int, root: Path) -> tuple[int, str, Pa
         recorder = _child(launcher.pid, "swarm_nf_ros.ros.recorder")
         # Stopped while the run goes on for three times the steps the writers' history holds
         # (the shared-memory queues hold some more: with a 50-step history a 150-step stop
-        # lost nothing, 500-step stops did), and for less than Fast DDS's shared-memory health
-        # check (1 s) where the machine is fast enough: a listener silent for longer can be cut
-        # off for the rest of the run (at about 450 steps/s, 500-step stops were). A stop
-        # during which the run made too few steps (it can pause between episodes) is tried
-        # again; on a machine too slow for 300 steps in 0.9 s, the last stop lasts as long as
-        # they take.
+        # lost nothing, 500-step stops did). A stop during which the run made too few steps
+        # (it can pause between episodes) is tried again; on a machine too slow for 300 steps
+        # in 0.9 s, the last stop lasts as long as they take.
         for deadline in (0.9, 0.9, 0.9, 30.0):
             ticks = watch.ticks
             os.kill(recorder, signal.SIGSTOP)
@@ -358,18 +344,11 @@ def test_a_recorder_that_falls_behind_reports_what_it_lost(domain_id, tmp_path):
     it catches up once resumed), the recorder stopped
     mid-run for far more steps than the writers' history covers: DDS drops what that history no
     longer holds; the recorder counts it per topic, the run fails naming it, and the bag holds
-    the rest with the loss in its metadata.
-
-    Sometimes (3 of some 35 runs of 500-step stops, twice when the machine ran at about 450
-    steps/s, so that the stop outlasted 1 s) the resumed recorder hears nothing more and does
-    not answer the launcher's SIGINT, which then kills it (README, Bags; cause not
-    established). Such a run is repeated once, and the second must show the whole contract."""
+    the rest with the loss in its metadata (tests/ros/test_recorder_cutoff.py stops it for
+    longer)."""
     code, stderr, out = _run_with_recorder_stopped(domain_id, tmp_path)
-    if code == 1 and "ERROR: recorder failed (killed by SIGKILL)" in stderr:
-        tmp_path = tmp_path / "again"
-        code, stderr, out = _run_with_recorder_stopped(domain_id, tmp_path)
     assert code == 1, stderr[-4000:]
-    assert "ERROR: recorder failed (exit 1)" in stderr
+    assert "ERROR: recorder: " in stderr and "message(s) lost (" in stderr, stderr[-4000:]
     record = json.loads((out / "run.json").read_text())
     assert record["end"] == "finished" and len(record["episodes"]) == 40
     bag = tmp_path / "bags" / "behind"

@@ -21,7 +21,7 @@ from swarm_nf_ros.ros.lockstep import (
     SendReward,
     SendState,
 )
-from swarm_nf_ros.ros.names import Status
+from swarm_nf_ros.ros.names import EVENT_HISTORY, Status
 from swarm_nf_ros.world import StepInfo
 
 PERIOD = 100_000_000  # the default step period, ns
@@ -252,20 +252,71 @@ def test_the_world_holds_when_more_than_the_window_ahead_of_the_recorder():
     assert lockstep.on_progress(2.3, 2 * PERIOD) == []  # nothing held: nothing to release
 
 
-def test_a_recorder_silent_for_the_recorder_timeout_is_no_longer_waited_for():
+def test_a_recorder_silent_for_the_recorder_timeout_is_not_waited_for_until_it_reports():
     lockstep, _ = _gated(timeout=5.0)
     assert lockstep.on_progress(4.0, -PERIOD) == []  # a report, still held
     assert lockstep.tick(8.9) == []  # 4.9 s since that report
     out = lockstep.tick(9.1)
     assert out[0] == Log("warning", "the recorder reported nothing for 5.1 s: stepping on "
-                         "without waiting for it (it may lose messages)")
+                         "without waiting for it until it reports again (it may lose messages)")
     assert _rewards(out) == [(0, 3 * PERIOD, Status.TRAVELLING)]
     assert not lockstep.gated
-    # From then on the world steps on, however far ahead, without another word.
+    # While it says nothing the world steps on, however far ahead, without another word.
     for k in range(10):
         out = lockstep.on_action(10.0 + k, 0, lockstep.ns, MOVE)
         assert _rewards(out) and not any(isinstance(o, Log) for o in out)
-    assert lockstep.holds == 1
+    assert lockstep.holds == 1 and lockstep.t == 13
+    # Once it reports again, the world waits for it again: it is far behind now.
+    out = lockstep.on_progress(20.0, 2 * PERIOD)
+    assert out == [Log("info", "the recorder reports again: waiting for it again")]
+    assert lockstep.gated
+    assert lockstep.on_action(20.1, 0, lockstep.ns, MOVE) == [] and lockstep.holds == 2
+    assert _rewards(lockstep.on_progress(20.2, 11 * PERIOD)) == [
+        (0, 14 * PERIOD, Status.TRAVELLING)]
+
+
+def test_the_next_episode_waits_until_the_recorder_has_written_the_last_ones_start():
+    """The arena's markers of an episode (a writer that keeps one) go out at its start: the
+    next start, which replaces them, waits until the recorder's progress has reached it, even
+    well within the window."""
+    lockstep, _ = _started(arrive_after=(2,), episodes=3, recorder=True)
+    _all_act(lockstep, 0.2)
+    out = _all_act(lockstep, 0.3)  # the last step of episode 1 (start at 0)
+    assert [type(e) for e in _events(out)] == [AgentArrived, EpisodeEnded]
+    assert lockstep.held and lockstep.holds == 1 and lockstep.episode == 1
+    assert lockstep.on_progress(0.4, -1) == [] and lockstep.held
+    out = lockstep.on_progress(0.5, 0)
+    assert _events(out) == [EpisodeStarted(2, 0)] and lockstep.ns == 3 * PERIOD
+    _all_act(lockstep, 0.6)
+    assert EpisodeEnded in [type(e) for e in _events(_all_act(lockstep, 0.7))]
+    assert lockstep.held and lockstep.holds == 2  # the recorder is at step 0, not 3 yet
+    assert _events(lockstep.on_progress(0.8, 3 * PERIOD)) == [EpisodeStarted(3, 0)]
+    # A recorder already past the episode's start holds nothing.
+    lockstep, _ = _started(arrive_after=(2,), episodes=3, recorder=True)
+    lockstep.on_progress(0.15, 0)
+    _all_act(lockstep, 0.2)
+    assert EpisodeStarted(2, 0) in _events(_all_act(lockstep, 0.3))
+
+
+def test_events_past_the_recorders_progress_never_outrun_the_events_history():
+    """60 agents, one arriving per step: events pile up as fast as steps, and one step could
+    send 63 (every arrival, the episode's end, the run's end, the next start). The world holds
+    before that many more could be past what the recorder has written than the events' writer
+    keeps (EVENT_HISTORY), well within the window."""
+    lockstep, _ = _started(arrive_after=range(1, 61), episodes=3, max_steps=100, recorder=True)
+    lockstep.on_progress(0.15, 0)  # the recorder stays at the first episode's start
+    sent: list[int] = []
+    now = 0.2
+    while not lockstep.held:
+        now += 0.001
+        sent += [o.ns for o in _all_act(lockstep, now) if isinstance(o, SendEvent)]
+    beyond = [ns for ns in sent if ns > 0]
+    assert len(beyond) + 60 + 3 > EVENT_HISTORY >= len(beyond)
+    assert lockstep.episode == 1 and lockstep.t < 40, "held for the events, not the window"
+    out = lockstep.on_progress(now + 0.1, 0)  # still too many
+    assert out == [] and lockstep.held
+    out = lockstep.on_progress(now + 0.2, 30 * PERIOD)
+    assert _rewards(out) and not lockstep.held
 
 
 def test_no_recorder_window_means_never_waiting():

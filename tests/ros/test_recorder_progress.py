@@ -19,6 +19,7 @@ from swarm_nf_ros.ros.events import (
     RunAborted,
     RunFinished,
 )
+from swarm_nf_ros.ros.names import EPISODE, Status
 from swarm_nf_ros.ros.recorder_progress import RecorderProgress
 from swarm_nf_ros.ros.topics import (
     CLOCK,
@@ -91,7 +92,7 @@ def test_a_lagging_reward_or_clock_or_poses_holds_it():
         assert progress.value == 0, late
 
 
-def test_markers_and_events_do_not_count():
+def test_without_the_worlds_marker_every_markers_and_events_do_not_count():
     progress = RecorderProgress(1)
     _step(progress, 5, [0])
     for topic in (MARKERS, "/swarm/episode", "/elsewhere"):
@@ -396,14 +397,138 @@ def test_events_for_agents_out_of_range_are_ignored():
     assert progress.value == 0
 
 
+# --- /swarm/markers and /swarm/episode (with the world's marker_every) -----------------------
+
+
+def _started_with_markers(k: int = 10, n: int = 1) -> RecorderProgress:
+    """Episode 1 begun at 0 and everything of its start written: events, arena, frame."""
+    progress = RecorderProgress(n, P, marker_every=k)
+    assert progress.counted(MARKERS) and progress.counted(EPISODE)
+    for i in range(n):
+        progress.reward(i, 0, Status.START, 1)
+    progress.event(0, EpisodeStarted(1))
+    progress.marker(0, arena=True)
+    progress.marker(0, arena=False)
+    return progress
+
+
+def test_frames_come_every_marker_every_steps_and_a_missing_one_holds_it():
+    k = 10
+    progress = _started_with_markers(k)
+    for t in range(1, 26):
+        _step(progress, t, [0])
+        if t % k == 0:
+            progress.marker(t * P, arena=False)
+    assert progress.value == 25 * P, "the next frame (step 30) is not due yet"
+    _step(progress, 35, [0])
+    assert progress.value == (20 + k - 1) * P, "the frame of step 30 is due and not written"
+    progress.marker(30 * P, arena=False)
+    assert progress.value == 35 * P
+
+
+def test_no_frames_only_the_arena_with_marker_every_0():
+    progress = RecorderProgress(1, P, marker_every=0)
+    progress.reward(0, 0, Status.START, 1)
+    progress.event(0, EpisodeStarted(1))
+    for t in range(40):
+        _step(progress, t, [0])
+    assert progress.value == -P, "the arena of episode 1 is not written"
+    progress.marker(0, arena=True)
+    assert progress.value == 39 * P
+
+
+def test_an_episodes_start_waits_for_its_arena_and_first_frame():
+    progress = RecorderProgress(1, P, marker_every=10)
+    progress.reward(0, 0, Status.START, 1)
+    _step(progress, 0, [0])
+    assert progress.value == -P, "EpisodeStarted, foretold by the START reward, not written"
+    progress.event(0, EpisodeStarted(1))
+    for t in range(1, 5):
+        _step(progress, t, [0])
+    assert progress.value == -P, "neither the arena nor the first frame"
+    progress.marker(0, arena=False)
+    assert progress.value == -P, "the arena, which its writer keeps only until the next one"
+    progress.marker(0, arena=True)
+    assert progress.value == 4 * P
+
+
+def test_an_episodes_end_waits_for_its_events_and_last_frame():
+    """Two agents: one arrives at 3, the other at 7. Its ARRIVED rewards foretell the
+    arrivals, and with the last one the episode's end; the end's frame (step 7, not a
+    multiple of marker_every) is due too."""
+    progress = _started_with_markers(10, n=2)
+    for t in range(1, 4):
+        _step(progress, t, [0, 1])
+    progress.reward(0, 3 * P, Status.ARRIVED, 1)
+    _world(progress, 4)
+    _agent(progress, 1, 4)
+    assert progress.value == 2 * P, "AgentArrived(1, 0) foretold and not written"
+    progress.event(3 * P, AgentArrived(1, 0, 3))
+    assert progress.value == 4 * P, "agent 0's action of step 3 (never sent) does not hold it"
+    for t in range(5, 8):
+        _world(progress, t)
+        _agent(progress, 1, t, action=False)
+    progress.reward(1, 7 * P, Status.ARRIVED, 1)
+    progress.written(action_topic(1), 6 * P)
+    assert progress.value == 6 * P, "the arrival and the end of step 7 are foretold"
+    progress.event(7 * P, AgentArrived(1, 1, 7))
+    progress.event(7 * P, _ended(1, 7, 2))
+    assert progress.value == 6 * P, "the last frame (step 7)"
+    progress.marker(7 * P, arena=False)
+    assert progress.value == 7 * P
+    assert progress.advance() == 7 * P
+    _world(progress, 8)  # the next episode's start: its events and markers are due now
+    assert progress.value == 3 * P, "agent 0 counts again, from its last stamp (3)"
+    assert progress.advance() is None, "(what was reported does not go back)"
+    for i in range(2):
+        progress.reward(i, 8 * P, Status.START, 2)
+        _agent(progress, i, 8)
+    progress.event(8 * P, EpisodeStarted(2))
+    progress.marker(8 * P, arena=True)
+    progress.marker(8 * P, arena=False)
+    assert progress.value == 8 * P
+
+
+def test_a_truncated_episode_foretells_its_end_once_every_agent_is_truncated():
+    progress = _started_with_markers(10, n=2)
+    for t in range(1, 5):
+        _step(progress, t, [0, 1])
+    _world(progress, 5)
+    progress.reward(0, 5 * P, Status.TRUNCATED, 1)
+    _agent(progress, 0, 5, action=False)
+    progress.reward(1, 5 * P, Status.TRUNCATED, 1)
+    _agent(progress, 1, 5, action=False)
+    progress.marker(5 * P, arena=False)
+    assert progress.value == 4 * P, "EpisodeEnded of step 5 foretold"
+    progress.event(5 * P, EpisodeEnded(EpisodeRecord(1, 5, True, (None, None), 0)))
+    assert progress.value == 5 * P
+    progress.event(5 * P, RunFinished(1, 5))
+    assert progress.advance() == 5 * P
+
+
+def test_an_event_written_before_the_reward_that_foretells_it_is_not_waited_for():
+    progress = _started_with_markers(10)
+    for t in range(1, 4):
+        _step(progress, t, [0])
+    progress.event(3 * P, AgentArrived(1, 0, 3))
+    progress.reward(0, 3 * P, Status.ARRIVED, 1)  # its reward, written later
+    progress.event(3 * P, _ended(1, 3, 1))
+    progress.marker(3 * P, arena=False)
+    assert progress.value == 3 * P
+
+
 # --- a simulated run, in any order the recorder may see it ----------------------------------
 
-Send = tuple[str, int] | tuple[int, Event]
-"""A message (topic, ns) or an event (ns, event)."""
+Send = tuple[str, int] | tuple[int, Event] | tuple[str, int, object]
+"""A message (topic, ns), a reward (topic, ns, (status, episode)), a marker message
+(ARENA or FRAMES, ns, None), or an event (ns, event)."""
+ARENA, FRAMES = "arena", "frames"
+"""The two writers of /swarm/markers, each a queue of its own."""
 
 
 def _run(rng: random.Random, n: int, episodes: int, cap: int, every: int,
-         diagnostics: list[bool]) -> tuple[list[Send], list[tuple[int, int]], set[Send]]:
+         diagnostics: list[bool], marker_every: int | None
+         ) -> tuple[list[Send], list[tuple[int, int]], set[Send]]:
     """What a lockstep world and its agents send, in order; the points (how many sends) at
     which the world stands at step t with every action of it in (or the run is over); and the
     diagnostics each agent sends at its episode's last step."""
@@ -411,13 +536,21 @@ def _run(rng: random.Random, n: int, episodes: int, cap: int, every: int,
     standing: list[tuple[int, int]] = []
     last: set[Send] = set()
     t = 0
+
+    def state(step: int, force: bool = False) -> None:
+        sends.extend([(POSES, t * P), (CLOCK, t * P)])
+        if marker_every and (step % marker_every == 0 or force):
+            sends.append((FRAMES, t * P, None))
+
     for episode in range(1, episodes + 1):
         if episode > 1:
             t += 1
+        if marker_every is not None:
+            sends.append((ARENA, t * P, None))
         sends.append((t * P, EpisodeStarted(episode)))
         travelling = list(range(n))
-        sends += [(reward_topic(i), t * P) for i in range(n)]
-        sends += [(POSES, t * P), (CLOCK, t * P)]
+        sends += [(reward_topic(i), t * P, (Status.START, episode)) for i in range(n)]
+        state(0)
         sends += [(action_topic(i), t * P) for i in travelling]
         step = 0
         while True:
@@ -426,10 +559,12 @@ def _run(rng: random.Random, n: int, episodes: int, cap: int, every: int,
             step += 1
             arrived = [i for i in travelling if rng.random() < 0.15]
             capped = step >= cap
-            sends += [(reward_topic(i), t * P) for i in travelling]
-            sends += [(POSES, t * P), (CLOCK, t * P)]
-            sends += [(t * P, AgentArrived(episode, i, step)) for i in arrived]
             ending = not [i for i in travelling if i not in arrived] or capped
+            sends += [(reward_topic(i), t * P, (
+                Status.ARRIVED if i in arrived else Status.TRUNCATED if capped
+                else Status.TRAVELLING, episode)) for i in travelling]
+            state(step, force=ending)
+            sends += [(t * P, AgentArrived(episode, i, step)) for i in arrived]
             for i in travelling:  # each agent's answer: its action, then its diagnostics
                 if i in arrived or ending:
                     if diagnostics[i]:
@@ -448,37 +583,48 @@ def _run(rng: random.Random, n: int, episodes: int, cap: int, every: int,
     return sends, standing, last
 
 
-@pytest.mark.parametrize("seed", range(60))
+@pytest.mark.parametrize("seed", range(80))
 def test_a_simulated_run_in_any_order_never_waits_on_a_silent_topic(seed: int):
     """Each topic's messages and the events come in their own order, but interleaved at
     random (a reader that lags, an event heard early or late). Whenever everything sent so far
     is written and heard, the progress is the step the world stands at: it waits on nothing not
     already sent, however the agents arrived. In between, the progress reported only goes
     forward, and the progress never passes a message still on its way on a topic that counts
-    (only an agent's messages from before a silence it has heard of, the next episode's of an
-    agent whose arrival it has heard but not yet the episode's end, its last diagnostics of an
-    episode whose end it has not heard yet, and its diagnostics before the first one is
-    written)."""
+    (only an agent's messages from before a silence it has heard of, and, without the world's
+    marker_every, the next episode's of an agent whose arrival it has heard but not yet the
+    episode's end, its last diagnostics of an episode whose end it has not heard yet, and its
+    diagnostics before the first one is written). With marker_every the markers and the
+    episode events count too: none of them is passed while on its way, but the run's end."""
     rng = random.Random(seed)
     n = rng.randint(1, 4)
     every = rng.choice([1, 1, 2, 5, 30])
+    marker_every = rng.choice([None, 0, 1, 3, 10, 10, 30])
     diagnostics = [rng.random() < 0.8 for _ in range(n)]
     sends, standing, last = _run(rng, n, rng.randint(1, 5), rng.randint(1, 60), every,
-                                 diagnostics)
+                                 diagnostics, marker_every)
     queues: dict[str, list[Send]] = {}
     """Per topic (and one for the events), what is sent and not yet taken, in order."""
-    progress = RecorderProgress(n, P, every)
+    progress = RecorderProgress(n, P, every, marker_every)
     silenced = [-1] * n
     """Per agent, the stamp of the latest event heard after which it is silent."""
     unended: set[int] = set()
     """The agents whose arrival is heard, but not yet the end of its episode."""
     reported = -1
     done = 0
+    over = []
 
     def take(key: str) -> None:
         item = queues[key].pop(0)
+        if key in (ARENA, FRAMES):
+            progress.marker(item[1], key == ARENA)  # type: ignore[arg-type]
+            return
         if isinstance(item[0], str):
             progress.written(item[0], item[1])  # type: ignore[arg-type]
+            if len(item) == 3:  # a reward: its status, when it says more than travelling
+                status, episode = item[2]  # type: ignore[misc]
+                if status is not Status.TRAVELLING:
+                    i = int(item[0].split("/")[1].removeprefix("agent_"))
+                    progress.reward(i, item[1], status, episode)  # type: ignore[arg-type]
             return
         ns, event = item
         progress.event(ns, event)  # type: ignore[arg-type]
@@ -488,21 +634,28 @@ def test_a_simulated_run_in_any_order_never_waits_on_a_silent_topic(seed: int):
         elif isinstance(event, (EpisodeEnded, RunFinished)):
             silenced[:] = [ns] * n
             unended.clear()
+        if isinstance(event, RunFinished):
+            over.append(ns)  # what is still on its way then can no longer be overwritten
 
     def check_safe() -> None:
         value = progress.value
-        if value is None:
+        if value is None or over:
             return
         for key, queue in queues.items():
             for item in queue:
-                if key == "events" or item[1] > value:  # type: ignore[operator]
+                if key == "events":
+                    ns, event = item
+                    assert marker_every is None or ns > value or isinstance(  # type: ignore
+                        event, RunFinished), (seed, event, ns, value)
                     continue
-                assert key not in (CLOCK, POSES), (seed, key, item, value)
+                if item[1] > value:  # type: ignore[operator]
+                    continue
+                assert key not in (CLOCK, POSES, ARENA, FRAMES), (seed, key, item, value)
                 i = int(key.split("/")[1].removeprefix("agent_"))
                 first = key == diagnostics_topic(i) and progress.newest(key) is None
                 stamp: int = item[1]  # type: ignore[assignment]
-                assert stamp <= silenced[i] or item in last or first or i in unended, (
-                    seed, key, item, value)
+                assert stamp <= silenced[i] or item in last or first or (
+                    i in unended and marker_every is None), (seed, key, item, value)
 
     for upto, t in standing:
         for item in sends[done:upto]:
@@ -542,8 +695,9 @@ def test_swarm_nf_run_tells_the_recorder_the_agents_diagnostics_period(tmp_path)
 
 def test_the_recorder_reports_the_progress_of_the_agents_topics_too(tmp_path, domain_id):
     """A real recorder, fed by hand: an agent's action that lags holds the progress it
-    publishes (the world waits on it), and its arrival, heard while nothing else comes, lets it
-    go on at once."""
+    publishes (the world waits on it); its arrival, foretold by its reward, holds it until the
+    event is written, and then, while nothing else comes, lets it go on at once. The markers
+    (the arena, and a frame every 10 steps) count too."""
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import PoseArray, TwistStamped, Vector3Stamped
@@ -556,6 +710,8 @@ def test_the_recorder_reports_the_progress_of_the_agents_topics_too(tmp_path, do
     from swarm_nf_ros.ros import convert
     from swarm_nf_ros.ros.names import Status
     from swarm_nf_ros.ros.recorder import RecorderNode
+    from swarm_nf_ros.ros.scene import Scene
+    from swarm_nf_ros.scenarios import get_scenario
     from swarm_nf_ros.ros.runtime import make_executor, spin_until
     from swarm_nf_ros.ros.testing import _localhost_discovery
     from swarm_nf_ros.ros.topics import (
@@ -596,9 +752,14 @@ def test_the_recorder_reports_the_progress_of_the_agents_topics_too(tmp_path, do
             w.get_subscription_count() >= 1 for w in writers)
             and recorder._progress.get_subscription_count() >= 1, 20), "not matched"
 
+        sc = get_scenario("paper-b-individual")
+        scene = Scene(sc.world, sc.rewards)
+
         def world(t: int) -> None:
             poses.publish(convert.poses_msg(t * P, [(1.0, 1.0), (2.0, 2.0)]))
             clock.publish(convert.clock_msg(t * P))
+            if t % 10 == 0:  # the world's default marker_every
+                markers.publish(convert.markers_cdr(t * P, scene.frame([(1, 1), (2, 2)])))
 
         def agent(i: int, t: int, *, act: bool = True) -> None:
             rewards[i].publish(convert.reward_msg(t * P, 0.0, Status.TRAVELLING, 1))
@@ -606,6 +767,7 @@ def test_the_recorder_reports_the_progress_of_the_agents_topics_too(tmp_path, do
                 actions[i].publish(convert.action_msg(t * P, 0))
 
         progress = recorder.progress
+        markers.publish(convert.markers_cdr(0, scene.arena()))
         episode.publish(convert.event_msg(0, EpisodeStarted(1)))
         for t in range(11):
             world(t)
