@@ -13,15 +13,22 @@ beside a "reader" (the recorder node in its own process with its MCAP writes mad
 subscribes, takes and orders every message, so its cost is DDS delivery to one more process and
 rclpy's take, without the bag), and the same run recorded to a bag (the recorder node), with the
 rate each costs; as processes ``swarm-nf run`` records in the background (the recorder in
-SCHED_IDLE once matched), and "+bag fg" is the same run with ``--foreground-recorder``. It also
+SCHED_IDLE once matched, at normal priority while it lags), and "+bag fg" is the same run with
+``--foreground-recorder``. It also
 prints the start-up time to the first step of ``swarm-nf run``, and per row the share of the
 machine's CPU time its hypervisor took meanwhile ("steal", from /proc/stat): on this virtual
 machine it ranged from a few per cent to half, and every rate falls with it.
+
+With ``--against REV`` the system and +bag runs are also made with REV's code (a ``git
+worktree`` of it, built in place, imported through PYTHONPATH), interleaved with the others, and
+each row adds REV's system rate, +bag rate and bag cost: what a change costs or saves in
+recording, measured in one invocation.
 
 With ``--system-only`` it measures only the system: steps/s, the start-up time to the first
 step and each process's peak memory (VmHWM, polled from /proc while the run lasts).
 
     python benchmarks/bench_ros.py [--steps 3000] [--agents 1,2,4,8,16,32] [--repeat 3]
+    python benchmarks/bench_ros.py --repeat 5 --agents 1,2,4 --steps 1500 --against f175c8c
     python benchmarks/bench_ros.py --system-only --steps 1000 --repeat 1
 """
 
@@ -58,6 +65,8 @@ from swarm_nf_ros.ros.runtime import (  # noqa: E402
 from swarm_nf_ros.ros.topics import STEP_QOS  # noqa: E402
 
 HERE = Path(__file__).resolve()
+sys.path.insert(0, str(HERE.parent))
+from bench_core import _worktree  # noqa: E402
 
 
 class BareWorld(Node):
@@ -223,12 +232,15 @@ def _scenario_file(n: int, steps_per_episode: int, tmp: Path) -> Path:
 def _run_system(
     n: int, steps: int, domain_id: int, in_process: bool, tmp: Path, record: bool,
     reader: bool = False, foreground: bool = False, extra: Sequence[str] = (),
-    extra_env: dict[str, str] | None = None,
+    extra_env: dict[str, str] | None = None, source: Path | None = None,
 ) -> dict[str, float]:
+    """One ``swarm-nf run``; ``source``: import swarm_nf_ros from that tree instead."""
     per_episode = 500
     episodes = max(1, steps // per_episode)
     kind = ("bag_fg" if foreground else "bag") if record else "reader" if reader else "nobag"
-    out = tmp / f"run_{n}_{'inproc' if in_process else 'procs'}_{kind}{len(extra)}{extra_env}"
+    side = "" if source is None else f"_{source.name}"
+    out = tmp / (f"run_{n}_{'inproc' if in_process else 'procs'}_{kind}{len(extra)}{extra_env}"
+                 f"{side}")
     shutil.rmtree(out, ignore_errors=True)
     bag = ["--bag-root", str(tmp / "bags")] if record else ["--no-record"]
     scenario = str(_scenario_file(n, per_episode, tmp))
@@ -237,6 +249,8 @@ def _run_system(
            "--out", str(out), "--quiet", *bag, *(["--in-process"] if in_process else []),
            *(["--foreground-recorder"] if foreground else []), *extra]
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), **(extra_env or {}))
+    if source is not None:
+        env.update(PYTHONPATH=str(source), PYTHONDONTWRITEBYTECODE="1")
     proc = None
     if reader:
         proc = subprocess.Popen(
@@ -376,6 +390,95 @@ def _system_only(args: argparse.Namespace, base_domain: int) -> int:
     return 0
 
 
+def _table(args: argparse.Namespace, tmp: Path, base_domain: int, tree: Path | None,
+           short: str) -> None:
+    """The main table (and, with ``tree``, REV's system and +bag columns)."""
+    print(f"lockstep world steps/s, {args.steps} steps each, median of {args.repeat} interleaved "
+          f"runs, {os.cpu_count()} cores, executor {os.environ.get('SWARM_NF_EXECUTOR', 'events')}"
+          + (f"; REV = {short} ({args.against})" if tree is not None else ""))
+    print(f"{'N':>3} {'mode':>11} {'bare':>7} {'system':>7} {'sys/bare':>9} {'+reader':>8} "
+          f"{'cost':>5} {'+bag':>7} {'bag cost':>9} {'cost range':>11} {'+bag fg':>7} {'cost':>5} "
+          f"{'start-up s':>11} {'steal':>6}"
+          + (f" {'REV sys':>8} {'REV +bag':>9} {'REV cost':>9}" if tree is not None else ""))
+    k = 0
+    for n in (int(x) for x in args.agents.split(",")):
+        for in_process in (True, False):
+            bare, system, read, bagged, fg, startup = [], [], [], [], [], []
+            rev_system, rev_bagged = [], []
+            times = _cpu_times()
+            for _ in range(args.repeat):
+                k += 1
+                bare.append(_run_bare_world(n, args.steps, base_domain + k % 100, in_process))
+                k += 1
+                run = _run_system(n, args.steps, base_domain + k % 100, in_process, tmp, False)
+                system.append(run["rate"])
+                startup.append(run["startup"])
+                if tree is not None:
+                    k += 1
+                    rev_system.append(_run_system(n, args.steps, base_domain + k % 100,
+                                                  in_process, tmp, False, source=tree)["rate"])
+                if not in_process:
+                    k += 1
+                    run = _run_system(n, args.steps, base_domain + k % 100, in_process, tmp,
+                                      False, reader=True)
+                    read.append(run["rate"])
+                k += 1
+                run = _run_system(n, args.steps, base_domain + k % 100, in_process, tmp, True)
+                bagged.append(run["rate"])
+                if tree is not None:
+                    k += 1
+                    rev_bagged.append(_run_system(n, args.steps, base_domain + k % 100,
+                                                  in_process, tmp, True, source=tree)["rate"])
+                if not in_process:
+                    k += 1
+                    run = _run_system(n, args.steps, base_domain + k % 100, in_process, tmp,
+                                      True, foreground=True)
+                    fg.append(run["rate"])
+            costs = [1 - b / s for b, s in zip(bagged, system)]  # pairs measured back to back
+            mode = "one process" if in_process else "processes"
+            sys_rate, bag_rate = statistics.median(system), statistics.median(bagged)
+            reader_cols = (f"{statistics.median(read):>8.0f} "
+                           f"{1 - statistics.median(read) / sys_rate:>5.0%}" if read else
+                           f"{'-':>8} {'-':>5}")
+            fg_rate = statistics.median(fg) if fg else None
+            fg_cols = (f"{fg_rate:>7.0f} {1 - fg_rate / sys_rate:>5.0%}"
+                       if fg_rate is not None else f"{'-':>7} {'-':>5}")
+            rev_cols = ""
+            if tree is not None:
+                rev_sys, rev_bag = statistics.median(rev_system), statistics.median(rev_bagged)
+                rev_cols = f" {rev_sys:>8.0f} {rev_bag:>9.0f} {1 - rev_bag / rev_sys:>9.0%}"
+            print(f"{n:>3} {mode:>11} {statistics.median(bare):>7.0f} {sys_rate:>7.0f} "
+                  f"{sys_rate / statistics.median(bare):>9.2f} {reader_cols} {bag_rate:>7.0f} "
+                  f"{1 - bag_rate / sys_rate:>8.0%} {min(costs):>5.0%}..{max(costs):<4.0%} "
+                  f"{fg_cols} {statistics.median(startup):>11.2f} {_steal(times):>6}{rev_cols}",
+                  flush=True)
+    print("system: world + agents, no bag; +reader (processes): the same beside the recorder "
+          "node with its MCAP writes made no-ops, in its own process (cost: 1 - median(+reader) "
+          "/ median(system)); +bag: the same run recorded by the recorder node;")
+    print("bag cost: 1 - median(+bag) / median(system); cost range: over the back-to-back pairs;")
+    print("(as processes the recorder runs in SCHED_IDLE once matched while it keeps up, and the "
+          "world waits for it when it falls 90 steps behind); +bag fg: the same with "
+          "--foreground-recorder (normal priority), its cost against median(system)")
+    if tree is not None:
+        print(f"REV sys, REV +bag: the system and +bag runs with {short}'s code, interleaved with "
+              "the others; REV cost: 1 - median(REV +bag) / median(REV sys)")
+    print("steal: the share of the machine's CPU time its hypervisor took during the row "
+          "(/proc/stat); rates fall with it")
+    print("targets: system/bare >= 0.60; bag cost <= 20%; start-up to the first step <= 3 s "
+          "with 8 agent processes")
+
+
+def _check_source(tree: Path) -> None:
+    """Refuse to go on unless PYTHONPATH=tree imports swarm_nf_ros from the tree."""
+    out = subprocess.run(
+        [sys.executable, "-c", "import swarm_nf_ros; print(swarm_nf_ros.__file__)"],
+        env=dict(os.environ, PYTHONPATH=str(tree), PYTHONDONTWRITEBYTECODE="1"),
+        capture_output=True, text=True, check=False)
+    where = Path(out.stdout.strip() or "?").resolve()
+    if out.returncode != 0 or not where.is_relative_to(tree.resolve()):
+        raise SystemExit(f"ERROR: --against: imported swarm_nf_ros from {where}, not {tree}")
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=3000, help="lockstep steps per measurement")
@@ -391,6 +494,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--pose-baseline", action="store_true",
                         help="with --system-only: also each run with the poses deserialized by "
                         "rclpy (SWARM_NF_POSES=messages), and the rate against it")
+    parser.add_argument("--against", metavar="REV",
+                        help="also the system and +bag runs with REV's code, interleaved")
     parser.add_argument("--bare-agent", type=int, help=argparse.SUPPRESS)
     parser.add_argument("--reader", nargs=2, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
@@ -404,63 +509,19 @@ def main(argv: list[str] | None = None) -> int:
     base_domain = 110 + os.getpid() % 20
     if args.system_only:
         return _system_only(args, base_domain)
-    print(f"lockstep world steps/s, {args.steps} steps each, median of {args.repeat} interleaved "
-          f"runs, {os.cpu_count()} cores, executor {os.environ.get('SWARM_NF_EXECUTOR', 'events')}")
-    print(f"{'N':>3} {'mode':>11} {'bare':>7} {'system':>7} {'sys/bare':>9} {'+reader':>8} "
-          f"{'cost':>5} {'+bag':>7} {'bag cost':>9} {'cost range':>11} {'+bag fg':>7} {'cost':>5} "
-          f"{'start-up s':>11} {'steal':>6}")
     with tempfile.TemporaryDirectory() as tmp_name:
         tmp = Path(tmp_name)
-        k = 0
-        for n in (int(x) for x in args.agents.split(",")):
-            for in_process in (True, False):
-                bare, system, read, bagged, fg, startup = [], [], [], [], [], []
-                times = _cpu_times()
-                for _ in range(args.repeat):
-                    k += 1
-                    bare.append(_run_bare_world(n, args.steps, base_domain + k % 100, in_process))
-                    k += 1
-                    run = _run_system(n, args.steps, base_domain + k % 100, in_process, tmp, False)
-                    system.append(run["rate"])
-                    startup.append(run["startup"])
-                    if not in_process:
-                        k += 1
-                        run = _run_system(n, args.steps, base_domain + k % 100, in_process, tmp,
-                                          False, reader=True)
-                        read.append(run["rate"])
-                    k += 1
-                    run = _run_system(n, args.steps, base_domain + k % 100, in_process, tmp, True)
-                    bagged.append(run["rate"])
-                    if not in_process:
-                        k += 1
-                        run = _run_system(n, args.steps, base_domain + k % 100, in_process, tmp,
-                                          True, foreground=True)
-                        fg.append(run["rate"])
-                costs = [1 - b / s for b, s in zip(bagged, system)]  # pairs measured back to back
-                mode = "one process" if in_process else "processes"
-                sys_rate, bag_rate = statistics.median(system), statistics.median(bagged)
-                reader_cols = (f"{statistics.median(read):>8.0f} "
-                               f"{1 - statistics.median(read) / sys_rate:>5.0%}" if read else
-                               f"{'-':>8} {'-':>5}")
-                fg_rate = statistics.median(fg) if fg else None
-                fg_cols = (f"{fg_rate:>7.0f} {1 - fg_rate / sys_rate:>5.0%}"
-                           if fg_rate is not None else f"{'-':>7} {'-':>5}")
-                print(f"{n:>3} {mode:>11} {statistics.median(bare):>7.0f} {sys_rate:>7.0f} "
-                      f"{sys_rate / statistics.median(bare):>9.2f} {reader_cols} {bag_rate:>7.0f} "
-                      f"{1 - bag_rate / sys_rate:>8.0%} {min(costs):>5.0%}..{max(costs):<4.0%} "
-                      f"{fg_cols} {statistics.median(startup):>11.2f} {_steal(times):>6}",
-                      flush=True)
-    print("system: world + agents, no bag; +reader (processes): the same beside the recorder "
-          "node with its MCAP writes made no-ops, in its own process (cost: 1 - median(+reader) "
-          "/ median(system)); +bag: the same run recorded by the recorder node;")
-    print("bag cost: 1 - median(+bag) / median(system); cost range: over the back-to-back pairs;")
-    print("(as processes the recorder runs in SCHED_IDLE once matched, and the world waits for it "
-          "when it falls 90 steps behind); +bag fg: the same with --foreground-recorder (normal "
-          "priority), its cost against median(system)")
-    print("steal: the share of the machine's CPU time its hypervisor took during the row "
-          "(/proc/stat); rates fall with it")
-    print("targets: system/bare >= 0.60; bag cost <= 20%; start-up to the first step <= 3 s "
-          "with 8 agent processes")
+        tree: Path | None = None
+        short = ""
+        if args.against:
+            tree, short = _worktree(args.against, tmp)
+            _check_source(tree)
+        try:
+            _table(args, tmp, base_domain, tree, short)
+        finally:
+            if tree is not None:
+                subprocess.run(["git", "-C", str(HERE.parents[1]), "worktree", "remove",
+                                "--force", str(tree)], check=False)
     remove_stale_shm()  # the bare agents' segments (they end with os._exit)
     return 0
 
