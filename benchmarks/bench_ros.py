@@ -234,7 +234,8 @@ def _run_system(
     reader: bool = False, foreground: bool = False, extra: Sequence[str] = (),
     extra_env: dict[str, str] | None = None, source: Path | None = None,
 ) -> dict[str, float]:
-    """One ``swarm-nf run``; ``source``: import swarm_nf_ros from that tree instead."""
+    """One ``swarm-nf run``; ``source``: import swarm_nf_ros from that tree instead (run from
+    it, so that ``-m`` finds it before the installed package, and on PYTHONPATH)."""
     per_episode = 500
     episodes = max(1, steps // per_episode)
     kind = ("bag_fg" if foreground else "bag") if record else "reader" if reader else "nobag"
@@ -260,7 +261,7 @@ def _run_system(
         if proc.stdout.readline().strip() != b"ready":
             raise RuntimeError("the reader did not start")
     try:
-        launcher = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL)
+        launcher = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, cwd=source)
         memory = _peak_memory(launcher)
         code = launcher.returncode
     finally:
@@ -473,7 +474,7 @@ def _check_source(tree: Path) -> None:
     out = subprocess.run(
         [sys.executable, "-c", "import swarm_nf_ros; print(swarm_nf_ros.__file__)"],
         env=dict(os.environ, PYTHONPATH=str(tree), PYTHONDONTWRITEBYTECODE="1"),
-        capture_output=True, text=True, check=False)
+        capture_output=True, text=True, check=False, cwd=tree)
     where = Path(out.stdout.strip() or "?").resolve()
     if out.returncode != 0 or not where.is_relative_to(tree.resolve()):
         raise SystemExit(f"ERROR: --against: imported swarm_nf_ros from {where}, not {tree}")
@@ -515,8 +516,9 @@ def main(argv: list[str] | None = None) -> int:
         short = ""
         if args.against:
             tree, short = _worktree(args.against, tmp)
-            _check_source(tree)
         try:
+            if tree is not None:
+                _check_source(tree)
             _table(args, tmp, base_domain, tree, short)
         finally:
             if tree is not None:
