@@ -90,9 +90,9 @@ def _wait_idle(limit: float, wait_s: float) -> str:
         if busy is None:
             return "busy unknown"
         if busy < limit:
-            return f"idle ({busy:.0%} busy)"
+            return f"{busy:.0%} busy"
         if time.monotonic() > end:
-            return f"NOT IDLE ({busy:.0%} busy)"
+            return f"{busy:.0%} busy (NOT IDLE)"
 
 
 def expected_counts(run: dict[str, object], bag: Path, n_agents: int) -> Counter[str]:
