@@ -44,6 +44,7 @@ import sys
 import tempfile
 import time
 from collections.abc import Sequence
+from typing import Any
 from pathlib import Path
 
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
@@ -402,6 +403,13 @@ def _table(args: argparse.Namespace, tmp: Path, base_domain: int, tree: Path | N
           f"{'start-up s':>11} {'steal':>6}"
           + (f" {'REV sys':>8} {'REV +bag':>9} {'REV cost':>9}" if tree is not None else ""))
     k = 0
+
+    def one(n: int, in_process: bool, record: bool, **kind: Any) -> dict[str, float]:
+        """One system run on a domain of its own."""
+        nonlocal k
+        k += 1
+        return _run_system(n, args.steps, base_domain + k % 100, in_process, tmp, record, **kind)
+
     for n in (int(x) for x in args.agents.split(",")):
         for in_process in (True, False):
             bare, system, read, bagged, fg, startup = [], [], [], [], [], []
@@ -410,31 +418,18 @@ def _table(args: argparse.Namespace, tmp: Path, base_domain: int, tree: Path | N
             for _ in range(args.repeat):
                 k += 1
                 bare.append(_run_bare_world(n, args.steps, base_domain + k % 100, in_process))
-                k += 1
-                run = _run_system(n, args.steps, base_domain + k % 100, in_process, tmp, False)
+                run = one(n, in_process, False)
                 system.append(run["rate"])
                 startup.append(run["startup"])
                 if tree is not None:
-                    k += 1
-                    rev_system.append(_run_system(n, args.steps, base_domain + k % 100,
-                                                  in_process, tmp, False, source=tree)["rate"])
+                    rev_system.append(one(n, in_process, False, source=tree)["rate"])
                 if not in_process:
-                    k += 1
-                    run = _run_system(n, args.steps, base_domain + k % 100, in_process, tmp,
-                                      False, reader=True)
-                    read.append(run["rate"])
-                k += 1
-                run = _run_system(n, args.steps, base_domain + k % 100, in_process, tmp, True)
-                bagged.append(run["rate"])
+                    read.append(one(n, in_process, False, reader=True)["rate"])
+                bagged.append(one(n, in_process, True)["rate"])
                 if tree is not None:
-                    k += 1
-                    rev_bagged.append(_run_system(n, args.steps, base_domain + k % 100,
-                                                  in_process, tmp, True, source=tree)["rate"])
+                    rev_bagged.append(one(n, in_process, True, source=tree)["rate"])
                 if not in_process:
-                    k += 1
-                    run = _run_system(n, args.steps, base_domain + k % 100, in_process, tmp,
-                                      True, foreground=True)
-                    fg.append(run["rate"])
+                    fg.append(one(n, in_process, True, foreground=True)["rate"])
             costs = [1 - b / s for b, s in zip(bagged, system)]  # pairs measured back to back
             mode = "one process" if in_process else "processes"
             sys_rate, bag_rate = statistics.median(system), statistics.median(bagged)
