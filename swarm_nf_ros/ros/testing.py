@@ -170,8 +170,10 @@ def running_system(
     if bag_root is not None:
         shared["recorder"] = True  # the world and the agents wait for it
         bag = Path(bag_root) / bag_name
-        recorder = _parameters(
-            {"bag_root": str(bag_root), "bag_name": bag_name, **(recorder_params or {})})
+        # The recorder's progress counts the frames with the world's marker_every.
+        every = {k: v for k, v in (world_params or {}).items() if k == "marker_every"}
+        recorder = _parameters({"bag_root": str(bag_root), "bag_name": bag_name, **every,
+                                **(recorder_params or {})})
     use_fast_discovery()
     with _localhost_discovery():
         run = run_in_process(

@@ -136,3 +136,29 @@ def test_a_bad_bag_compression_parameter_is_refused(tmp_path, domain_id):
     with pytest.raises(ConfigError, match="parameter bag_compression: must be one of zstd, lz4, "
                        "none, got 'gzip'"):
         _recorded_run(tmp_path, domain_id, "bad", recorder_params={"bag_compression": "gzip"})
+
+
+def test_the_recorder_reads_a_rewards_status_and_a_markers_writer_from_their_bytes():
+    """What the progress needs of a reward (its stamp, status, episode) and of a marker array
+    (its stamp, the arena's or a frame), read from the CDR the nodes send."""
+    from rclpy.serialization import serialize_message
+
+    from swarm_nf_ros.ros import convert
+    from swarm_nf_ros.ros.names import Status
+    from swarm_nf_ros.ros.recorder import _marker_from_cdr, _reward_from_cdr
+    from swarm_nf_ros.ros.scene import Scene
+    from swarm_nf_ros.scenarios import get_scenario
+
+    for status, crashed in ((Status.START, False), (Status.ARRIVED, False),
+                            (Status.TRUNCATED, True), (Status.TRAVELLING, True)):
+        cdr = serialize_message(convert.reward_msg(12_300_000_000, -0.5, status, 7, crashed))
+        assert _reward_from_cdr(cdr) == (12_300_000_000, status, 7)
+    sc = get_scenario("paper-b-swarm")
+    scene = Scene(sc.world, sc.rewards)
+    assert _marker_from_cdr(convert.markers_cdr(5 * 10**8, scene.arena())) == (5 * 10**8, True)
+    scene.start_episode()
+    frame = convert.markers_cdr(6 * 10**8, scene.frame([(1.0, 2.0), (3.0, 4.0)]))
+    assert _marker_from_cdr(frame) == (6 * 10**8, False)
+    for junk in (b"", b"\x00\x01\x00\x00", b"\x00\x01\x00\x00" + bytes(7), b"\xff" * 40):
+        assert _reward_from_cdr(junk) is None
+        assert _marker_from_cdr(junk) is None

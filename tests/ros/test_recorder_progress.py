@@ -693,6 +693,20 @@ def test_swarm_nf_run_tells_the_recorder_the_agents_diagnostics_period(tmp_path)
     assert "diagnostics_every" not in _recorder_params(plain)  # the recorder's default: 1
 
 
+def test_swarm_nf_run_tells_the_recorder_the_worlds_marker_every(tmp_path):
+    from swarm_nf_ros.ros.launch import LaunchOptions, _recorder_params
+    from swarm_nf_ros.ros.params import _RECORDER_PARAMS, _WORLD_PARAMS
+    from swarm_nf_ros.scenarios import get_scenario
+
+    scenario = get_scenario("paper-b-individual")
+    opts = LaunchOptions(scenario, "paper-b-individual", None, (), tmp_path,
+                         world_params={"marker_every": 4}, bag_root=tmp_path)
+    assert _recorder_params(opts)["marker_every"] == 4
+    plain = LaunchOptions(scenario, "paper-b-individual", None, (), tmp_path, bag_root=tmp_path)
+    assert "marker_every" not in _recorder_params(plain)
+    assert _RECORDER_PARAMS["marker_every"][0] == _WORLD_PARAMS["marker_every"][0]
+
+
 def test_the_recorder_reports_the_progress_of_the_agents_topics_too(tmp_path, domain_id):
     """A real recorder, fed by hand: an agent's action that lags holds the progress it
     publishes (the world waits on it); its arrival, foretold by its reward, holds it until the
