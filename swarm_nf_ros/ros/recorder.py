@@ -219,8 +219,8 @@ class RecorderNode(Node):
         self._watch: PriorityWatch | None = None
         self.progress = RecorderProgress(n, s.step_period_ns, s.diagnostics_every,
                                          s.marker_every)
-        self._reward_index = {reward_topic(i): i for i in range(n)}
         """What ``/recorder/progress`` reports (swarm_nf_ros.ros.recorder_progress)."""
+        self._reward_index = {reward_topic(i): i for i in range(n)}
         # The recorder keeps every message (DDS does not say who sent one) but names every
         # publisher the policy does not allow, in the log and in the bag's metadata.
         policy = PublisherPolicy(n)
@@ -307,7 +307,8 @@ class RecorderNode(Node):
             if (marker := _marker_from_cdr(data)) is not None:
                 progress.marker(*marker)
         for i, data in rewards:
-            if (reward := _reward_from_cdr(data)) is not None and reward[1] is not Status.TRAVELLING:
+            reward = _reward_from_cdr(data)
+            if reward is not None and reward[1] is not Status.TRAVELLING:
                 progress.reward(i, *reward)
         for data in events:
             if (event := self._event_from_cdr(data)) is not None:
