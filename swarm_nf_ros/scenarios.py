@@ -205,6 +205,17 @@ def _build() -> dict[str, ScenarioConfig]:
             world=_MAZE,
             rewards=_II_SWARM_OPEN,
         ),
+        ScenarioConfig(
+            name="paper-II-individual-same-learner",
+            description=(
+                "The maze without swarm rewards, with paper-II-swarm's learner (the partner's"
+                " offset as input, rule groups): the control that differs from paper-II-swarm"
+                " in the swarm rewards alone."
+            ),
+            learner=TABLE_II_NEIGHBOUR,
+            world=_MAZE,
+            rewards=_II_INDIVIDUAL,
+        ),
     ]
     return {s.name: s for s in presets}
 

@@ -68,6 +68,9 @@ CASES = (
     Case("paper-II-swarm-neighbour", "paper-II-swarm", 20,
          ("learner.neighbour_rules=product", *_SIGMA_15, *_STILL_INPUT), seed=7),
     Case("paper-II-swarm-rules", "paper-II-swarm", 20, _STILL_INPUT, seed=7),
+    # The maze presets with the crash the world reports (departure 20 as it is now).
+    Case("paper-II-swarm-crash", "paper-II-swarm", 10, seed=7),
+    Case("paper-II-individual-same-learner", "paper-II-individual-same-learner", 10, seed=7),
     Case("progress-rule", "paper-I-swarm", 40, ("rewards.swarm_rule=progress",), seed=6),
     # The variants the presets do not use, each on a short run.
     Case("neighbour-inputs", "paper-b-swarm", 20,

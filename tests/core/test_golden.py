@@ -1,8 +1,11 @@
 """The learner's results stay the same: fixed-seed rollouts against the outputs in tests/data/golden.
 
-The files were recorded from the pure-Python learner (tests/golden.py says how). A faster learner
-must reproduce them: the same step count in every episode, the same arrivals, the same rule tables
-and random-stream states, and every weight and centre within 1e-9 relative.
+Seven files were recorded from the pure-Python learner that came before the compiled one
+(paper-a, paper-b-swarm, paper-I-individual, paper-II-swarm, neighbour-inputs, weights-bounded,
+continuous-pg-weights); the others from the compiled learner, when the feature they pin was
+added (tests/golden.py says how to write them). Every change to the learner must reproduce them:
+the same step count in every episode, the same arrivals, the same rule tables and random-stream
+states, and every weight and centre within 1e-9 relative.
 """
 
 import json
