@@ -8,7 +8,6 @@ of workers or on which process ran it.
 from __future__ import annotations
 
 import concurrent.futures as cf
-import copy
 import dataclasses
 import functools
 import multiprocessing as mp
@@ -24,7 +23,9 @@ import numpy as np
 
 from swarm_nf_ros.config import BaselineConfig, ScenarioConfig, to_mapping
 from swarm_nf_ros.core.actor_critic import FuzzyActorCritic
-from swarm_nf_ros.core.observation import input_size, observe
+from swarm_nf_ros import episode
+from swarm_nf_ros.core.observation import input_size
+from swarm_nf_ros.episode import WorldStepper
 from swarm_nf_ros.errors import ConfigError
 from swarm_nf_ros.progress import episode_progress
 from swarm_nf_ros.results import (
@@ -39,7 +40,7 @@ from swarm_nf_ros.results import (
 )
 from swarm_nf_ros.scenarios import get_scenario
 from swarm_nf_ros.seeding import agent_rng, run_seed
-from swarm_nf_ros.world import Action, Position, SwarmWorld, make_world
+from swarm_nf_ros.world import SwarmWorld, make_world
 
 __all__ = [
     "EpisodeResult",
@@ -75,67 +76,15 @@ def run_episode(
     greedy: bool = False,
     record_route: bool = False,
 ) -> EpisodeResult:
-    """One episode: every agent from its start until all arrived or the cap (Step 1-9)."""
-    obs, _ = env.reset()
-    names = env.possible_agents
-    index = {a: i for i, a in enumerate(names)}
-    cfg = learners[0].config
-    positions = env.positions
-    own_position = cfg.inputs == "position"
-
-    def inputs(a: str) -> tuple[float, ...]:
-        if own_position:
-            return positions[a]
-        return observe(cfg.inputs, cfg.neighbour_clip, [positions[b] for b in names], index[a])
-
-    act = {a: learners[index[a]].act for a in names}
-    update = {a: learners[index[a]].update for a in names}
-    for a in names:
-        learners[index[a]].reset(inputs(a))
-    route = [[obs[a]] for a in names] if record_route else None
-    arrivals: list[int | None] = [None] * len(names)
-    rewards = [0.0] * len(names)
-    together = in_band = 0
-    meet_step: int | None = None
-    after = in_band_after = agent_steps = agent_in_band = 0
-    while env.agents:
-        travelling = env.agents
-        actions: dict[str, Action] = {a: act[a](greedy) for a in travelling}
-        obs, rew, term, _trunc, info = env.step(actions)
-        if len(travelling) > 1:
-            together += 1
-            in_band += env.swarm_in_band
-            if meet_step is None and env.swarm_in_band:
-                meet_step = env.step_count
-            if meet_step is not None:
-                after += 1
-                in_band_after += env.swarm_in_band
-            agent_steps += len(travelling)
-            agent_in_band += sum(bool(info[a].in_band) for a in travelling)
-        for a, x in obs.items():
-            r = rew[a]
-            update[a](r, x if own_position else inputs(a), term[a], info[a].crash)
-            i = index[a]
-            rewards[i] += r
-            if term[a]:
-                arrivals[i] = env.step_count
-            if route is not None:
-                route[i].append(x)
-    capped = any(t is None for t in arrivals)
-    return EpisodeResult(
-        env.step_count, capped, arrivals, together, in_band, rewards, route,
-        meet_step=meet_step, together_after_meeting=after, in_band_after_steps=in_band_after,
-        agent_steps=agent_steps, agent_in_band_steps=agent_in_band,
-    )
+    """One episode of ``env`` (:func:`swarm_nf_ros.episode.run_episode` on the world)."""
+    return episode.run_episode(WorldStepper(env, learners[0].config), learners, greedy=greedy,
+                               record_route=record_route)
 
 
 def evaluate_greedy(env: SwarmWorld, learners: Sequence[FuzzyActorCritic]) -> EpisodeResult:
-    """One greedy episode (argmax of Eq. 5, learning off) from the starts, with the routes.
-    It runs on copies: the learners given stay exactly as they are."""
-    evaluated = copy.deepcopy(list(learners))
-    for learner in evaluated:
-        learner.learning = False
-    return run_episode(env, evaluated, greedy=True, record_route=True)
+    """One greedy episode (argmax of Eq. 5, learning off) from the starts, with the routes,
+    on copies of the learners (:func:`swarm_nf_ros.episode.evaluate_greedy`)."""
+    return episode.evaluate_greedy(WorldStepper(env, learners[0].config), learners)
 
 
 def evaluate_saved(scenario: ScenarioConfig, paths: Sequence[Path]) -> EpisodeResult:

@@ -8,21 +8,20 @@ Seeding is the fuzzy runner's: run r has seed + r and agent i draws from stream 
 
 from __future__ import annotations
 
-import copy
 import time
 from pathlib import Path
 from typing import Any
 
 from swarm_nf_ros.baselines.tabular import TabularLearner, make_tabular
 from swarm_nf_ros.config import BaselineConfig, ScenarioConfig
-from swarm_nf_ros.env.episode import run_env_episode
+from swarm_nf_ros.env.episode import evaluate_env_greedy, run_env_episode
 from swarm_nf_ros.env.parallel import SwarmParallelEnv
 from swarm_nf_ros.errors import ConfigError
 from swarm_nf_ros.results import RunRecord, run_record
 from swarm_nf_ros.seeding import agent_rng, run_seed
-from swarm_nf_ros.results import EpisodeResult, ProgressFn
+from swarm_nf_ros.results import ProgressFn
 
-__all__ = ["check_baseline", "evaluate_greedy", "train_baseline_run"]
+__all__ = ["check_baseline", "train_baseline_run"]
 
 
 def check_baseline(scenario: ScenarioConfig, baseline: BaselineConfig) -> None:
@@ -46,14 +45,6 @@ def make_learners(
     w = scenario.world
     return [make_tabular(baseline, scenario.learner, w.width, w.height, agent_rng(seed, i))
             for i in range(w.n_agents)]
-
-
-def evaluate_greedy(env: SwarmParallelEnv, learners: list[TabularLearner]) -> EpisodeResult:
-    """One greedy episode (argmax of Q, learning off) on copies of the learners."""
-    evaluated = copy.deepcopy(learners)
-    for learner in evaluated:
-        learner.learning = False
-    return run_env_episode(env, evaluated, greedy=True, record_route=True)
 
 
 def train_baseline_run(
@@ -89,7 +80,7 @@ def train_baseline_run(
             routes[str(episode)] = ep.route
         if progress is not None:
             progress(ep.steps)
-    greedy = evaluate_greedy(env, learners)
+    greedy = evaluate_env_greedy(env, learners)  # argmax of Q, learning off, on copies
     return run_record(
         seed=seed,
         episode_steps=steps,

@@ -49,7 +49,7 @@ from swarm_nf_ros.ros.events import (
     RunFinished,
 )
 from swarm_nf_ros.ros.names import STEP_HISTORY, Status
-from swarm_nf_ros.world import Action, Position
+from swarm_nf_ros.world import Action, Position, StepInfo
 
 __all__ = [
     "Done",
@@ -137,7 +137,8 @@ class LockstepWorld(Protocol):
     def reset(self) -> object: ...
 
     def step(self, actions: dict[str, Action]) -> tuple[
-        object, Mapping[str, float], Mapping[str, bool], Mapping[str, bool], object
+        object, Mapping[str, float], Mapping[str, bool], Mapping[str, bool],
+        Mapping[str, StepInfo],
     ]: ...
 
 
