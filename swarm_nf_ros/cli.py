@@ -256,31 +256,43 @@ def _evaluate_run(scenario: ScenarioConfig, out: Path) -> None:
           f"(shortest {shortest}), in-band fraction {band}; wrote {png}")
 
 
+def _out(text: str) -> bool:
+    """Print ``text``; False if the reader has gone (``| head``): not an error, so the command
+    ends quietly, as Unix tools do."""
+    try:
+        print(text, flush=True)
+    except BrokenPipeError:
+        # What is still buffered would fail again at exit: send it nowhere.
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return False
+    return True
+
+
 def cmd_bag(args: argparse.Namespace) -> int:
-    """Bag inspection; bad input (not a bag, empty, truncated, another profile, no metadata)
-    prints what is readable, then one ERROR line, and returns 2."""
+    """Bag inspection. What reads is printed; then whatever was wrong (damage, messages that do
+    not decode, no metadata) is one ERROR line and exit 2 (docs/bags.md, damaged bags)."""
     from swarm_nf_ros.bag import commands
 
     path = Path(args.path)
     damage: list[str] = []
     if args.bag_command == "info":
         text, damage = commands.info(path)
-        print(text)
+        _out(text)
     elif args.bag_command == "episodes":
         rows, damage = commands.episodes(path)
-        print(commands.episodes_text(rows, "json" if args.json else "csv" if args.csv else "text"))
+        _out(commands.episodes_text(rows, "json" if args.json else "csv" if args.csv else "text"))
     elif args.bag_command == "export":
         text, damage = commands.export(path, args.topic, "json" if args.json else "csv")
         if text:
-            print(text)
+            _out(text)
     elif args.bag_command == "plot":
         from swarm_nf_ros.bag.plot import plot_bag
 
         written, damage = plot_bag(path, Path(args.out or "."), args.episodes)
-        for p in written:
-            print(f"wrote {p}")
+        if written:
+            _out("\n".join(f"wrote {p}" for p in written))
     elif args.bag_command == "recover":
-        print(commands.recover_command(path, Path(args.out)))
+        _out(commands.recover_command(path, Path(args.out)))
     if damage:
         return _error("; ".join(damage))
     return 0

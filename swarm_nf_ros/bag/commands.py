@@ -7,24 +7,27 @@ import io
 import json
 import math
 import time
-from collections import defaultdict
+import zlib
+from collections import Counter, defaultdict
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
-from swarm_nf_ros.bag.reader import DAMAGE, BagReader, decoded, recover
+from swarm_nf_ros.bag.reader import DAMAGE, BagReader, Decoder, RawMessage, decoded, recover
 from swarm_nf_ros.ros.events import (
     EpisodeEnded,
     EpisodeRecord,
     EpisodeStarted,
-    EventError,
     EventKind,
     decode_event,
 )
 from swarm_nf_ros.ros.names import EPISODE, POSES, agent_topic
 
-__all__ = ["EpisodeSummary", "episodes", "episodes_text", "export", "info", "recover_command"]
+__all__ = [
+    "NOT_THIS_MESSAGE", "EpisodeSummary", "episode_summaries", "episodes", "episodes_text", "export",
+    "info", "recover_command",
+]
 
 ExportFormat = Literal["csv", "json"]
 
@@ -34,16 +37,32 @@ def _stamp(msg: Any) -> int:
 
 
 def _when(ns: int) -> str:
-    return time.strftime("%b %d %Y %H:%M:%S", time.localtime(ns / 1e9)) + f".{ns % 10**9 // 10**6:03d}"
+    try:
+        day = time.strftime("%b %d %Y %H:%M:%S", time.localtime(ns / 1e9))
+    except (OverflowError, OSError, ValueError):  # a log time no calendar holds
+        return "?"
+    return f"{day}.{ns % 10**9 // 10**6:03d}"
+
+
+NOT_THIS_MESSAGE: tuple[type[Exception], ...] = (
+    AttributeError, TypeError, ValueError, OverflowError, KeyError, IndexError)
+"""What reading a decoded message raises when it is not what its topic carries (another type,
+a value out of range, an event that is none: :class:`EventError` is a ValueError): such a
+message is skipped as one that does not decode."""
 
 
 def _is_end(content: Any) -> bool:
-    return bool(content is not None and content.status
-                and content.status[0].message == EventKind.END)
+    try:
+        return bool(content is not None and content.status
+                    and content.status[0].message == EventKind.END)
+    except NOT_THIS_MESSAGE:
+        return False
 
 
 def info(path: Path) -> tuple[str, list[str]]:
-    """The fields ``ros2 bag info`` prints, plus scenario, agents and episodes; and the damage."""
+    """The fields ``ros2 bag info`` prints, plus scenario, agents and episodes; and what was
+    wrong. It decodes the episode events only: the counts come from the index, or from the
+    records on disk where the index does not hold."""
     reader = BagReader(path)
     counts: dict[str, int] = defaultdict(int)
     types: dict[str, str] = {}
@@ -59,18 +78,18 @@ def info(path: Path) -> tuple[str, list[str]]:
             first = msg.log_time if first is None else min(first, msg.log_time)
             last = msg.log_time if last is None else max(last, msg.log_time)
             ends += _is_end(content)
+        for topic, n in reader.skipped.items():
+            counts[topic] += n  # on disk, though they do not decode
     for topic, (type_name, _qos) in reader.topics().items():
         types.setdefault(topic, type_name)
-    meta = reader.metadata or {}
     run = reader.description
-    size = reader.mcap_path.stat().st_size
     start, end = first or 0, last or 0
     lines = [
         f"Files:             {reader.mcap_path.name}",
-        f"Bag size:          {size / 1024:.1f} KiB",
-        f"Storage id:        {meta.get('storage_identifier', 'mcap')}",
+        f"Bag size:          {reader.size / 1024:.1f} KiB",
+        f"Storage id:        {reader.meta_text('storage_identifier', 'mcap')}",
         f"Compression:       {_compression(reader)}",
-        f"ROS Distro:        {meta.get('ros_distro', 'unknown')}",
+        f"ROS Distro:        {reader.meta_text('ros_distro', 'unknown')}",
         f"Duration:          {(end - start) / 1e9:.3f}s",
         f"Start:             {_when(start)} ({start / 1e9:.9f})",
         f"End:               {_when(end)} ({end / 1e9:.9f})",
@@ -91,37 +110,20 @@ def info(path: Path) -> tuple[str, list[str]]:
         per_topic = ", ".join(f"{n} on {t}" for t, n in sorted(lost.items()))
         lines.append(f"Lost messages:     {sum(lost.values())} ({per_topic}): the recorder fell "
                      "behind and DDS no longer held them")
-    return "\n".join(lines), reader.damage
+    return "\n".join(lines), reader.problems()
 
 
 def _compression(reader: BagReader) -> str:
     """The chunks' compression and how much it saves, e.g. ``zstd (chunks: 9.1 MiB of
     messages in 1.2 MiB, 7.6x)``; from the summary's chunk indexes, or, in a file without
     them, from the chunks on disk."""
-    from mcap.reader import make_reader
-    from mcap.records import Chunk
-    from mcap.stream_reader import StreamReader
-
-    chunks: list[tuple[str, int, int]] = []
-    with open(reader.mcap_path, "rb") as fh:
-        summary = None
-        if not reader.damage:
-            try:
-                summary = make_reader(fh).get_summary()
-            except DAMAGE:
-                summary = None
-        if summary is not None:
-            chunks = [(c.compression, c.compressed_size, c.uncompressed_size)
-                      for c in summary.chunk_indexes]
-        else:
-            fh.seek(0)
-            try:
-                for record in StreamReader(fh, skip_magic=False, emit_chunks=True).records:
-                    if isinstance(record, Chunk):
-                        chunks.append((record.compression, len(record.data),
-                                       record.uncompressed_size))
-            except DAMAGE:
-                pass
+    summary = _summary(reader) if not reader.damage else None
+    if summary is not None:
+        chunks = [(c.compression, c.compressed_size, c.uncompressed_size)
+                  for c in summary.chunk_indexes]
+    else:
+        chunks = [(c.compression, c.compressed_size, c.uncompressed_size)
+                  for c in reader.chunks()]
     if not chunks:
         return "none (no chunks)"
     names = sorted({c[0] or "none" for c in chunks})
@@ -134,28 +136,69 @@ def _size(n: int) -> str:
     return f"{n / 2**20:.1f} MiB" if n >= 2**20 else f"{n / 1024:.1f} KiB"
 
 
+_FOOTER = 1 + 8 + 8 + 8 + 4
+"""A footer record: opcode, length, summary start, summary offset start, summary CRC."""
+
+
+def _summary(reader: BagReader) -> Any:
+    """The summary section of a closed file whose summary CRC holds (``mcap.summary.Summary``),
+    else None."""
+    from mcap.reader import SeekingReader
+
+    if not reader.intact:
+        return None
+    try:
+        with open(reader.mcap_path, "rb") as fh:
+            fh.seek(reader.size - len(b"\x89MCAP0\r\n") - _FOOTER)
+            footer = fh.read(_FOOTER)
+            summary_start = int.from_bytes(footer[9:17], "little")
+            crc = int.from_bytes(footer[-4:], "little")
+            end = reader.size - 8 - 4
+            if footer[0] != 0x02 or not 0 < summary_start < end:
+                return None
+            fh.seek(summary_start)
+            if crc and zlib.crc32(fh.read(end - summary_start)) != crc:
+                reader.note(f"{reader.mcap_path}: its summary fails its CRC (not used)")
+                return None
+            fh.seek(0)
+            return SeekingReader(fh, record_size_limit=reader.size).get_summary()
+    except DAMAGE:
+        return None
+
+
 def _from_summary(
     reader: BagReader,
 ) -> tuple[dict[str, int], dict[str, str], int, int, int] | None:
     """Counts and times from an intact file's summary; the episode count from its index."""
-    from mcap.reader import make_reader
-    from mcap_ros2.decoder import DecoderFactory
+    from mcap.reader import SeekingReader
 
-    from mcap.exceptions import McapError
-
-    with open(reader.mcap_path, "rb") as fh:
-        mcap = make_reader(fh, decoder_factories=[DecoderFactory()])
-        try:
-            summary = mcap.get_summary()
-        except McapError:  # magic at both ends, no valid footer and summary between
-            return None
-        if summary is None or summary.statistics is None:
-            return None
+    summary = _summary(reader)
+    if summary is None or summary.statistics is None:
+        return None
+    decode = Decoder()
+    skipped: list[RawMessage] = []
+    ends = 0
+    try:
         stats = summary.statistics
         counts = {summary.channels[c].topic: n for c, n in stats.channel_message_counts.items()}
-        types = {ch.topic: summary.schemas[ch.schema_id].name for ch in summary.channels.values()}
-        ends = sum(1 for _, _, _, m in mcap.iter_decoded_messages(topics=[EPISODE]) if _is_end(m))
-        return counts, types, stats.message_start_time, stats.message_end_time, ends
+        types = {ch.topic: summary.schemas[ch.schema_id].name
+                 for ch in summary.channels.values()}
+        with open(reader.mcap_path, "rb") as fh:
+            mcap = SeekingReader(fh, record_size_limit=reader.size)
+            for k, (schema, channel, message) in enumerate(mcap.iter_messages(topics=[EPISODE])):
+                if schema is None:
+                    return None
+                msg = RawMessage(channel.topic, schema.name, message.log_time, message.data,
+                                 schema, k)
+                try:
+                    ends += _is_end(decode(msg))
+                except ValueError:
+                    skipped.append(msg)
+    except DAMAGE:  # the index points at chunks that do not read: walk the file instead
+        return None
+    for msg in skipped:
+        reader.skip(msg)
+    return counts, types, stats.message_start_time, stats.message_end_time, ends
 
 
 @dataclass(frozen=True)
@@ -193,38 +236,46 @@ def _is_reward(topic: str) -> bool:
 
 
 def episodes(path: Path) -> tuple[list[EpisodeSummary], list[str]]:
-    """Per episode: steps, each agent's arrival, in-band fraction, total reward per agent."""
+    """Per episode: steps, each agent's arrival, in-band fraction, total reward per agent; and
+    what was wrong with the bag."""
     reader = BagReader(path)
-    poses: dict[int, list[tuple[float, float]]] = {}
+    return episode_summaries(reader), reader.problems()
+
+
+def episode_summaries(reader: BagReader) -> list[EpisodeSummary]:
+    """:func:`episodes` of an open bag; what does not decode is counted in ``reader``."""
+    poses: dict[int, tuple[RawMessage, list[tuple[float, float]]]] = {}
     rewards: dict[tuple[int, int], float] = defaultdict(float)
     ends: list[tuple[int, EpisodeRecord]] = []
     starts: dict[int, int] = {}
-    bad_events: list[str] = []
     for msg, content in decoded(reader, only=lambda t: t in (POSES, EPISODE) or _is_reward(t)):
         if content is None:
             continue
-        if msg.topic == POSES:
-            poses[_stamp(content)] = [(p.position.x, p.position.y) for p in content.poses]
-        elif msg.topic == EPISODE:
-            if not content.status:
-                continue
-            st = content.status[0]
-            try:
-                event = decode_event(st.message, {kv.key: kv.value for kv in st.values})
-            except EventError as exc:
-                bad_events.append(str(exc))
-                continue
-            if isinstance(event, EpisodeStarted):
-                starts[event.episode] = _stamp(content)
-            elif isinstance(event, EpisodeEnded):
-                ends.append((_stamp(content), event.record))
-        else:
-            leaf = agent_topic(msg.topic)
-            assert leaf is not None
-            rewards[(int(content.vector.z), leaf[0])] += content.vector.x
-    run = reader.description
-    n = run.agents or max((len(p) for p in poses.values()), default=0)
-    band = run.band
+        try:
+            if msg.topic == POSES:
+                poses[_stamp(content)] = (
+                    msg, [(_finite(p.position.x), _finite(p.position.y)) for p in content.poses])
+            elif msg.topic == EPISODE:
+                event = _event(content)
+                if isinstance(event, EpisodeStarted):
+                    starts[event.episode] = _stamp(content)
+                elif isinstance(event, EpisodeEnded):
+                    ends.append((_stamp(content), event.record))
+            else:
+                leaf = agent_topic(msg.topic)
+                assert leaf is not None
+                rewards[(int(content.vector.z), leaf[0])] += float(content.vector.x)
+        except NOT_THIS_MESSAGE:  # an EventError too
+            reader.skip(msg)
+    # The agents are those the poses carry; a pose array of another size is not this run's.
+    sizes = Counter(len(p) for _, p in poses.values())
+    n = sizes.most_common(1)[0][0] if sizes else max(
+        (len(r.arrivals) for _, r in ends), default=0)
+    for stamp, (msg, points) in list(poses.items()):
+        if len(points) != n:
+            reader.skip(msg)
+            del poses[stamp]
+    band = reader.description.band
     out = []
     for end_ns, record in ends:
         ep = record.episode
@@ -238,19 +289,32 @@ def episodes(path: Path) -> tuple[list[EpisodeSummary], list[str]]:
                 travelling = [i for i in range(n) if (a := arrivals[i]) is None or a >= k]
                 if len(travelling) > 1:
                     together += 1
-                    in_band += _in_band([poses[s][i] for i in travelling], *band)
+                    in_band += _in_band([poses[s][1][i] for i in travelling], *band)
             fraction = round(in_band / together, 4) if together else None
-        routes = tuple(tuple(poses[s][i] for s in stamps if i < len(poses[s])) for i in range(n))
+        routes = tuple(tuple(poses[s][1][i] for s in stamps) for i in range(n))
         out.append(EpisodeSummary(
             episode=ep, steps=record.steps, capped=record.capped, arrivals=arrivals,
             timeouts=record.timeouts, in_band_fraction=fraction,
             rewards=tuple(round(rewards[(ep, i)], 6) for i in range(n)), routes=routes,
         ))
-    damage = list(reader.damage)
-    if bad_events:
-        damage.append(f"{path}: {len(bad_events)} unreadable episode event(s), e.g. "
-                      f"{bad_events[0]}")
-    return out, damage
+    return out
+
+
+def _finite(value: Any) -> float:
+    """A coordinate; ValueError for NaN or an infinity (no arena has them)."""
+    x = float(value)
+    if not math.isfinite(x):
+        raise ValueError(f"not a coordinate: {x}")
+    return x
+
+
+def _event(content: Any) -> Any:
+    """The episode event a status array carries, or None for an empty one; raises
+    :class:`EventError` for one that is not an event."""
+    if not content.status:
+        return None
+    st = content.status[0]
+    return decode_event(st.message, {kv.key: kv.value for kv in st.values})
 
 
 def episodes_text(rows: list[EpisodeSummary], fmt: str) -> str:
@@ -284,7 +348,11 @@ def export(path: Path, topic: str, fmt: ExportFormat = "csv") -> tuple[str, list
     for msg, content in decoded(reader, only={topic}):
         if msg.topic != topic:
             continue
-        flat = _flatten(content)
+        try:
+            flat = _flatten(content)
+        except NOT_THIS_MESSAGE:
+            reader.skip(msg)
+            continue
         if fmt == "json":
             buf.write(json.dumps({"log_time_ns": msg.log_time, **flat}) + "\n")
         else:
@@ -292,9 +360,10 @@ def export(path: Path, topic: str, fmt: ExportFormat = "csv") -> tuple[str, list
                 w.writerow(["log_time_ns", *flat])
             w.writerow([msg.log_time, *flat.values()])
         rows += 1
+    problems = reader.problems()
     if not rows:
-        reader.damage.append(f"{path}: no messages on topic {topic}")
-    return buf.getvalue().rstrip("\n"), reader.damage
+        problems.append(f"{path}: no messages on topic {topic}")
+    return buf.getvalue().rstrip("\n"), problems
 
 
 def _flatten(obj: Any, prefix: str = "") -> dict[str, Any]:
@@ -305,6 +374,8 @@ def _flatten(obj: Any, prefix: str = "") -> dict[str, Any]:
         key = f"{prefix}{name}"
         if isinstance(value, (int, float, str, bool)):
             out[key] = value
+        elif isinstance(value, (bytes, bytearray)):  # uint8[] fields
+            out[key] = " ".join(str(v) for v in value)
         elif isinstance(value, list):
             if value and not isinstance(value[0], (int, float, str, bool)):
                 for i, item in enumerate(value):
@@ -317,5 +388,7 @@ def _flatten(obj: Any, prefix: str = "") -> dict[str, Any]:
 
 
 def recover_command(broken: Path, out: Path) -> str:
-    folder, count = recover(broken, out)
-    return f"recovered {count} messages into {folder}"
+    folder, count, problems = recover(broken, out)
+    left_out = [p for p in problems if "truncated (no end magic)" not in p]
+    line = f"recovered {count} messages into {folder}"
+    return f"{line} (left out: {'; '.join(left_out)})" if left_out else line

@@ -9,12 +9,14 @@ message (so a bag cut short still says what it is) and, at close, into ``metadat
 from __future__ import annotations
 
 import json
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
 from swarm_nf_ros.bag.writer import BagError
-from swarm_nf_ros.config import ScenarioConfig, to_mapping
+from swarm_nf_ros.config import ScenarioConfig, WorldConfig, from_mapping, to_mapping
+from swarm_nf_ros.errors import ConfigError
 
 __all__ = ["LOST_MESSAGES", "RunDescription"]
 
@@ -82,26 +84,53 @@ class RunDescription:
     def from_custom(cls, custom: Mapping[str, str]) -> RunDescription:
         """Read back :meth:`custom_data`; a value that does not parse raises :class:`BagError`
         naming the key."""
+        run, problems = cls.read(custom)
+        if problems:
+            raise BagError(problems[0])
+        return run
 
-        def parsed(key: str, convert: Any) -> Any:
+    @classmethod
+    def read(cls, custom: Mapping[str, str]) -> tuple[RunDescription, list[str]]:
+        """As :meth:`from_custom`, but a value that does not parse is left out (None) and named
+        in the problems instead, so that a bag with a damaged description is still read."""
+        problems: list[str] = []
+
+        def parsed(key: str, convert: Any, check: Any = None) -> Any:
             text = custom.get(f"{_PREFIX}{key}")
             if text is None:
                 return None
             try:
-                return convert(text)
-            except ValueError:
-                raise BagError(f"custom data {_PREFIX}{key}: cannot read {text!r}") from None
+                value = convert(text)
+            except (ValueError, RecursionError):
+                value = None
+            if value is not None and (check is None or check(value)):
+                return value
+            shown = text if len(text) <= 60 else f"{text[:60]}..."
+            problems.append(f"custom data {_PREFIX}{key}: cannot read {shown!r}")
+            return None
 
-        lost = parsed("lost_messages", json.loads) or {}
-        if not isinstance(lost, dict):
-            raise BagError(f"custom data {LOST_MESSAGES}: not a topic -> count map: {lost!r}")
-        return cls(
+        def count_map(value: Any) -> bool:
+            return isinstance(value, dict) and all(
+                isinstance(n, int) and not isinstance(n, bool) and n >= 0 for n in value.values())
+
+        run = cls(
             scenario=custom.get(f"{_PREFIX}scenario"),
-            agents=parsed("agents", int),
-            episodes=parsed("episodes", int),
+            agents=parsed("agents", int, lambda n: n >= 0),
+            episodes=parsed("episodes", int, lambda n: n >= 0),
             seed=parsed("seed", int),
-            min_dis=parsed("min_dis", float),
-            max_dis=parsed("max_dis", float),
-            world=parsed("world", json.loads),
-            lost_messages={str(t): int(n) for t, n in lost.items()},
+            min_dis=parsed("min_dis", float, math.isfinite),
+            max_dis=parsed("max_dis", float, math.isfinite),
+            world=parsed("world", json.loads, _is_world),
+            lost_messages={str(t): n for t, n in (
+                parsed("lost_messages", json.loads, count_map) or {}).items()},
         )
+        return run, problems
+
+
+def _is_world(value: Any) -> bool:
+    """A ``world`` section the scenario config accepts (the plots draw from it)."""
+    try:
+        from_mapping(WorldConfig, value, "world")
+    except (ConfigError, RecursionError):
+        return False
+    return True

@@ -11,9 +11,11 @@ import math
 from pathlib import Path
 from typing import Any
 
-from swarm_nf_ros.bag.commands import episodes as bag_episodes
+from swarm_nf_ros.bag.commands import NOT_THIS_MESSAGE, EpisodeSummary, episode_summaries
 from swarm_nf_ros.bag.reader import BagReader, decoded
-from swarm_nf_ros.ros.events import EpisodeEnded, EpisodeStarted, EventError, decode_event
+from swarm_nf_ros.bag.writer import BagError
+from swarm_nf_ros.errors import describe_os_error
+from swarm_nf_ros.ros.events import EpisodeEnded, EpisodeStarted, decode_event
 from swarm_nf_ros.ros.names import EPISODE, MARKERS, POSES, agent_topic
 from swarm_nf_ros.plots import _pyplot, plot_fuzzy_growth, plot_learning_curve, plot_routes
 
@@ -28,16 +30,26 @@ def _diagnostics_of(topic: str) -> int | None:
     return leaf[0] if leaf is not None and leaf[1] == "diagnostics" else None
 
 
-def _growth(path: Path) -> list[list[list[int]]]:
+def _growth(reader: BagReader) -> list[list[list[int]]]:
     """Per agent, [step, mfs..., rules] from its diagnostics."""
     per_agent: dict[int, list[list[int]]] = {}
-    for msg, content in decoded(BagReader(path), only=lambda t: _diagnostics_of(t) is not None):
+    for msg, content in decoded(reader, only=lambda t: _diagnostics_of(t) is not None):
         agent = _diagnostics_of(msg.topic)
-        if agent is not None and content.status:
+        if agent is None:
+            continue
+        try:
+            if not content.status:
+                continue
             values = {kv.key: kv.value for kv in content.status[0].values}
-            rows = per_agent.setdefault(agent, [])
-            rows.append([len(rows) + 1, *(int(m) for m in values["mfs"].split(",")),
-                         int(values["rules"])])
+            row = [*(int(m) for m in values["mfs"].split(",")), int(values["rules"])]
+        except NOT_THIS_MESSAGE:
+            reader.skip(msg)
+            continue
+        rows = per_agent.setdefault(agent, [])
+        if rows and len(row) != len(rows[0]) - 1:  # another number of inputs: not this agent's
+            reader.skip(msg)
+            continue
+        rows.append([len(rows) + 1, *row])
     return [per_agent[i] for i in sorted(per_agent)]
 
 
@@ -46,30 +58,33 @@ def _stamp(msg: Any) -> int:
 
 
 def _episode_markers(
-    path: Path, wanted: set[int],
+    reader: BagReader, wanted: set[int],
 ) -> dict[int, tuple[list[Any], list[tuple[int, list[Any]]]]]:
     """Per wanted episode: its arena's markers and its frames as (step, markers)."""
     spans: dict[int, list[int]] = {}
     poses: list[int] = []
     arrays: list[tuple[int, list[Any]]] = []
-    for msg, content in decoded(BagReader(path), only={EPISODE, MARKERS, POSES}):
+    for msg, content in decoded(reader, only={EPISODE, MARKERS, POSES}):
         if content is None:
             continue
-        if msg.topic == POSES:
-            poses.append(_stamp(content))
-        elif msg.topic == MARKERS:
-            if content.markers:
-                arrays.append((_stamp(content.markers[0]), list(content.markers)))
-        elif content.status:
-            st = content.status[0]
-            try:
+        try:
+            if msg.topic == POSES:
+                poses.append(_stamp(content))
+            elif msg.topic == MARKERS:
+                markers = list(content.markers)
+                if markers and all(_drawable(m) for m in markers):
+                    arrays.append((_stamp(markers[0]), markers))
+                elif markers:
+                    reader.skip(msg)
+            elif content.status:
+                st = content.status[0]
                 event = decode_event(st.message, {kv.key: kv.value for kv in st.values})
-            except EventError:
-                continue
-            if isinstance(event, EpisodeStarted) and event.episode in wanted:
-                spans[event.episode] = [_stamp(content), _stamp(content)]
-            elif isinstance(event, EpisodeEnded) and event.record.episode in spans:
-                spans[event.record.episode][1] = _stamp(content)
+                if isinstance(event, EpisodeStarted) and event.episode in wanted:
+                    spans[event.episode] = [_stamp(content), _stamp(content)]
+                elif isinstance(event, EpisodeEnded) and event.record.episode in spans:
+                    spans[event.record.episode][1] = _stamp(content)
+        except NOT_THIS_MESSAGE:  # an EventError too
+            reader.skip(msg)
     poses.sort()
     out: dict[int, tuple[list[Any], list[tuple[int, list[Any]]]]] = {}
     for episode, (start, end) in spans.items():
@@ -86,6 +101,20 @@ def _episode_markers(
         if frames:
             out[episode] = (arena, frames)
     return out
+
+
+_FAR = 1e12
+"""A marker coordinate or size beyond this is no arena's: its array is not drawn."""
+
+
+def _drawable(m: Any) -> bool:
+    """The marker's fields are what :func:`_draw_marker` can draw: colours in [0, 1], finite
+    places and sizes, a short text."""
+    colour = (m.color.r, m.color.g, m.color.b, m.color.a)
+    places = [m.pose.position.x, m.pose.position.y, m.scale.x, m.scale.y,
+              *(v for p in m.points for v in (p.x, p.y))]
+    return (all(0.0 <= c <= 1.0 for c in colour) and all(abs(v) <= _FAR for v in places)
+            and isinstance(m.ns, str) and isinstance(m.text, str) and len(m.text) <= 100)
 
 
 def _draw_marker(ax: Any, m: Any) -> None:
@@ -114,12 +143,12 @@ def _draw_marker(ax: Any, m: Any) -> None:
                 ax.plot(xs[k:k + 2], ys[k:k + 2], color=colour, alpha=alpha, lw=width, zorder=3)
     elif m.type == _TEXT and m.text:
         ax.text(x, y, m.text, color="black", alpha=max(alpha, 0.3), ha="center", va="center",
-                fontsize=7, zorder=6)
+                fontsize=7, zorder=6, parse_math=False)
 
 
-def plot_markers(path: Path, out: Path, episodes: list[int], name: str) -> list[Path]:
+def plot_markers(reader: BagReader, out: Path, episodes: list[int], name: str) -> list[Path]:
     """``markers_ep<N>.png`` for each of ``episodes`` with recorded markers."""
-    found = _episode_markers(path, set(episodes))
+    found = _episode_markers(reader, set(episodes))
     written: list[Path] = []
     plt = _pyplot()
     for episode in episodes:
@@ -148,17 +177,41 @@ def plot_markers(path: Path, out: Path, episodes: list[int], name: str) -> list[
     return written
 
 
+def _episode_list(text: str) -> list[int]:
+    try:
+        return [int(e) for e in text.split(",")]
+    except ValueError:
+        raise BagError(f"--episodes {text!r}: not a list of episode numbers such as 1,300"
+                       ) from None
+
+
 def plot_bag(path: Path, out: Path, chosen: str | None) -> tuple[list[Path], list[str]]:
-    rows, damage = bag_episodes(path)
+    """The PNGs of the module docstring into ``out``; and what was wrong with the bag. A
+    folder that cannot be written is :class:`BagError`."""
+    picked = _episode_list(chosen) if chosen else None
+    reader = BagReader(path)
+    rows = episode_summaries(reader)
+    try:
+        written = _plot(reader, rows, out, picked)
+    except OSError as exc:
+        raise BagError(f"{out}: cannot write the plots ({describe_os_error(exc)})") from None
+    problems = reader.problems()
+    if not rows:
+        problems.append(f"{path}: no complete episode recorded")
+    return written, problems
+
+
+def _plot(reader: BagReader, rows: list[EpisodeSummary], out: Path,
+          picked: list[int] | None) -> list[Path]:
     out.mkdir(parents=True, exist_ok=True)
     written: list[Path] = []
     if not rows:
-        return written, [*damage, f"{path}: no complete episode recorded"]
-    run = BagReader(path).description
-    name = run.scenario or path.name
+        return written
+    run = reader.description
+    name = run.scenario or reader.path.name
     written.append(plot_learning_curve({name: [[r.steps for r in rows]]},
                                        out / "learning_curve.png", f"{name}: steps per trial"))
-    picks = [int(e) for e in chosen.split(",")] if chosen else [rows[0].episode, rows[-1].episode]
+    picks = picked or [rows[0].episode, rows[-1].episode]
     world = dict(run.world or {})
     config: dict[str, Any] = {"world": {"width": 36, "height": 36, "goals": [], **world}}
     by_episode = {r.episode: r for r in rows}
@@ -166,8 +219,8 @@ def plot_bag(path: Path, out: Path, chosen: str | None) -> tuple[list[Path], lis
         if e in by_episode:
             written.append(plot_routes(by_episode[e].routes, config, out / f"routes_ep{e}.png",
                                        f"{name}: trial {e}"))
-    written += plot_markers(path, out, [e for e in picks if e in by_episode], name)
-    growth = _growth(path)
+    written += plot_markers(reader, out, [e for e in picks if e in by_episode], name)
+    growth = _growth(reader)
     if growth:
         written.append(plot_fuzzy_growth(growth, out / "fuzzy_growth.png",
                                          f"{name}: fuzzy net growth (per agent update)"))
@@ -187,4 +240,4 @@ def plot_bag(path: Path, out: Path, chosen: str | None) -> tuple[list[Path], lis
         fig.savefig(out / "distance.png")
         plt.close(fig)
         written.append(out / "distance.png")
-    return written, damage
+    return written
