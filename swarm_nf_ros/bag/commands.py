@@ -14,19 +14,27 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
-from swarm_nf_ros.bag.reader import DAMAGE, BagReader, Decoder, RawMessage, decoded, recover
+from swarm_nf_ros.bag.mcap_file import MAGIC
+from swarm_nf_ros.bag.reader import (
+    DAMAGE,
+    NO_CHANNEL,
+    BagReader,
+    Decoder,
+    RawMessage,
+    decoded,
+    recover,
+)
 from swarm_nf_ros.ros.events import (
     EpisodeEnded,
     EpisodeRecord,
     EpisodeStarted,
-    EventKind,
     decode_event,
 )
 from swarm_nf_ros.ros.names import EPISODE, POSES, agent_topic
 
 __all__ = [
-    "NOT_THIS_MESSAGE", "EpisodeSummary", "episode_summaries", "episodes", "episodes_text", "export",
-    "info", "recover_command",
+    "NOT_THIS_MESSAGE", "EpisodeSummary", "episode_summaries", "episodes", "episodes_text",
+    "export", "info", "recover_command",
 ]
 
 ExportFormat = Literal["csv", "json"]
@@ -52,11 +60,8 @@ message is skipped as one that does not decode."""
 
 
 def _is_end(content: Any) -> bool:
-    try:
-        return bool(content is not None and content.status
-                    and content.status[0].message == EventKind.END)
-    except NOT_THIS_MESSAGE:
-        return False
+    """The episode event is an episode's end; :data:`NOT_THIS_MESSAGE` if it is no event."""
+    return isinstance(_event(content), EpisodeEnded)
 
 
 def info(path: Path) -> tuple[str, list[str]]:
@@ -72,14 +77,19 @@ def info(path: Path) -> tuple[str, list[str]]:
     if indexed is not None:
         counts, types, first, last, ends = indexed
     else:  # no usable index: walk every record that is on disk
-        for msg, content in decoded(reader, only={EPISODE}):
+        decode = Decoder()
+        for msg in reader.messages():
             counts[msg.topic] += 1
             types[msg.topic] = msg.type
             first = msg.log_time if first is None else min(first, msg.log_time)
             last = msg.log_time if last is None else max(last, msg.log_time)
-            ends += _is_end(content)
-        for topic, n in reader.skipped.items():
-            counts[topic] += n  # on disk, though they do not decode
+            if msg.topic == EPISODE:
+                try:
+                    ends += _is_end(decode(msg))
+                except NOT_THIS_MESSAGE:  # a ValueError where it does not decode
+                    reader.skip(msg)
+        if NO_CHANNEL in reader.skipped:  # on disk, though of no channel
+            counts[NO_CHANNEL] = reader.skipped[NO_CHANNEL]
     for topic, (type_name, _qos) in reader.topics().items():
         types.setdefault(topic, type_name)
     run = reader.description
@@ -149,12 +159,15 @@ def _summary(reader: BagReader) -> Any:
         return None
     try:
         with open(reader.mcap_path, "rb") as fh:
-            fh.seek(reader.size - len(b"\x89MCAP0\r\n") - _FOOTER)
+            fh.seek(reader.size - len(MAGIC) - _FOOTER)
             footer = fh.read(_FOOTER)
             summary_start = int.from_bytes(footer[9:17], "little")
             crc = int.from_bytes(footer[-4:], "little")
-            end = reader.size - 8 - 4
-            if footer[0] != 0x02 or not 0 < summary_start < end:
+            end = reader.size - len(MAGIC) - 4  # the CRC covers the footer up to itself
+            if footer[0] != 0x02 or not 0 <= summary_start < end:
+                reader.note(f"{reader.mcap_path}: its footer does not read (summary not used)")
+                return None
+            if summary_start == 0:  # a file written without a summary
                 return None
             fh.seek(summary_start)
             if crc and zlib.crc32(fh.read(end - summary_start)) != crc:
@@ -192,7 +205,7 @@ def _from_summary(
                                  schema, k)
                 try:
                     ends += _is_end(decode(msg))
-                except ValueError:
+                except NOT_THIS_MESSAGE:  # a ValueError where it does not decode
                     skipped.append(msg)
     except DAMAGE:  # the index points at chunks that do not read: walk the file instead
         return None

@@ -58,9 +58,10 @@ def _stamp(msg: Any) -> int:
 
 
 def _episode_markers(
-    reader: BagReader, wanted: set[int],
+    bag: BagReader | Path, wanted: set[int],
 ) -> dict[int, tuple[list[Any], list[tuple[int, list[Any]]]]]:
     """Per wanted episode: its arena's markers and its frames as (step, markers)."""
+    reader = bag if isinstance(bag, BagReader) else BagReader(bag)
     spans: dict[int, list[int]] = {}
     poses: list[int] = []
     arrays: list[tuple[int, list[Any]]] = []
@@ -216,7 +217,7 @@ def _plot(reader: BagReader, rows: list[EpisodeSummary], out: Path,
     config: dict[str, Any] = {"world": {"width": 36, "height": 36, "goals": [], **world}}
     by_episode = {r.episode: r for r in rows}
     for e in picks:
-        if e in by_episode:
+        if e in by_episode and all(by_episode[e].routes):  # a lost start event: no route
             written.append(plot_routes(by_episode[e].routes, config, out / f"routes_ep{e}.png",
                                        f"{name}: trial {e}"))
     written += plot_markers(reader, out, [e for e in picks if e in by_episode], name)

@@ -9,6 +9,8 @@ wrong; nothing here raises for damage found inside the file.
 
 from __future__ import annotations
 
+import contextlib
+import io
 import re
 import shutil
 import struct
@@ -604,10 +606,12 @@ class Decoder:
     def __call__(self, msg: RawMessage) -> Any:
         """The message's content; :class:`ValueError` if it does not decode."""
         if msg.schema.id not in self._decoders:
-            try:
-                self._decoders[msg.schema.id] = self._factory.decoder_for("cdr", msg.schema)
+            try:  # the schema parser prints what it cannot parse: the problems say it instead
+                with contextlib.redirect_stderr(io.StringIO()):
+                    decode = self._factory.decoder_for("cdr", msg.schema)
             except Exception:  # noqa: BLE001 - a schema text from disk that does not parse
-                self._decoders[msg.schema.id] = None
+                decode = None
+            self._decoders[msg.schema.id] = decode
         decode = self._decoders[msg.schema.id]
         if decode is None:
             raise ValueError(f"no decoder for {msg.type}")
@@ -680,7 +684,7 @@ def recover(broken: Path, out: Path) -> tuple[Path, int, list[str]]:
     return writer.folder, len(messages), reader.problems()
 
 
-MIN_FREE_BYTES = 2**20
+MIN_FREE_BYTES = 16 * 1024
 """Free space below which :func:`recover` does not start a bag (the bag's first records would
 not fit, and a writer that fails while it opens cannot be cleaned up)."""
 
