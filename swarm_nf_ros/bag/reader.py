@@ -30,7 +30,10 @@ from swarm_nf_ros.bag.mcap_file import MAGIC
 from swarm_nf_ros.bag.writer import BagError, BagWriter, QosSpec
 from swarm_nf_ros.errors import describe_os_error
 
-__all__ = ["DAMAGE", "BagReader", "RawMessage", "decoded", "recover"]
+__all__ = [
+    "DAMAGE", "NO_CHANNEL", "BagReader", "ChunkInfo", "Decoder", "RawMessage", "decoded",
+    "recover",
+]
 
 DAMAGE: tuple[type[Exception], ...] = (
     McapError, EOFError, ValueError, KeyError, struct.error, zstandard.ZstdError, RuntimeError,
@@ -125,6 +128,8 @@ class RawMessage:
 
 @dataclass(frozen=True)
 class ChunkInfo:
+    """A chunk on disk: where it starts, its compression, its size packed and unpacked."""
+
     offset: int
     compression: str
     compressed_size: int
@@ -498,19 +503,16 @@ class BagReader:
         pos = 0
         while pos < len(content):
             if pos + _HEAD.size > len(content):
-                self.note(f"{where}: unreadable after byte {pos} of its records")
-                return
-            opcode, length = _HEAD.unpack_from(content, pos)
+                opcode, length = 0, len(content)  # not even a record's head: unreadable
+            else:
+                opcode, length = _HEAD.unpack_from(content, pos)
             body_at = pos + _HEAD.size
-            if length > len(content) - body_at:
+            if length > len(content) - body_at or (
+                    opcode == _OP_MESSAGE and length < _MESSAGE.size):
                 self.note(f"{where}: unreadable after byte {pos} of its records")
                 return
             pos = body_at + length
             if opcode == _OP_MESSAGE:
-                if length < _MESSAGE.size:
-                    self.note(f"{where}: unreadable after byte {body_at - _HEAD.size} of its "
-                               "records")
-                    return
                 channel_id, _seq, log_time, _publish = _MESSAGE.unpack_from(content, body_at)
                 yield _Message(channel_id, log_time, content[body_at + _MESSAGE.size:pos])
             elif opcode in (_OP_SCHEMA, _OP_CHANNEL):
