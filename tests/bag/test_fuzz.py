@@ -204,7 +204,9 @@ def bags(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Original]:
     plain = _copy(result.bag, root, "plain", "none")
     out = {"zstd": _describe(result.bag), "none": _describe(plain)}
     assert len(out["zstd"].chunks) >= 2 and len(out["none"].chunks) >= 4
-    assert out["zstd"].counts == out["none"].counts and len(out["zstd"].rows) == 3
+    assert out["zstd"].counts == out["none"].counts
+    assert [r["steps"] for r in out["zstd"].rows] == [e.steps for e in result.episodes]
+    assert out["none"].rows == out["zstd"].rows
     return out
 
 
