@@ -37,20 +37,47 @@ test: $(BUILT)
 	$(VENV)/bin/mypy
 	$(PY) -m pytest -q tests
 
-# Section 3.2 in full: the four presets, 20 runs x 2000 trials each (seeds 0-19; about 10 minutes
-# on 2 cores), Fig. 15 (learning curves) and Fig. 13/14 (greedy routes) per arena, and the tables
-# of docs/section32.md (report.md), all into out/section32/.
+# Section 3.2 in full (docs/section32.md): on seeds 0-19 and on the fresh block 4000-4019, the
+# five presets and the three critic step controls, 20 runs x 2000 trials each; Fig. 15 (learning
+# curves) and Fig. 13/14 (greedy routes) per arena; the tables (report.md). All into
+# out/section32/ (about 80 minutes on 2 cores).
 S32 := out/section32
+S32_PRESETS := paper-I-individual paper-I-swarm paper-II-individual paper-II-swarm \
+	paper-II-individual-same-learner
+# The critic step controls: the product rules alone (departure 22 at paper-II-swarm's width, V
+# starting at 100), and each of the two nets with the other's critic step: beta_v 0.3 scaled by
+# the ratio of their critic gains on seeds 0-9's greedy routes, 0.756 (rule groups) and 0.253
+# (product alone), by research/critic_step.py.
+S32_PRODUCT := --scenario paper-II-swarm --set learner.neighbour_rules=product --set learner.v_init=100
+S32_PRODUCT_BETA := 0.9
+S32_GROUPED_BETA := 0.1
 section32: $(BUILT)
-	for s in paper-I-individual paper-I-swarm paper-II-individual paper-II-swarm; do \
-		$(VENV)/bin/swarm-nf train --scenario $$s --runs 20 --out $(S32)/$$s || exit 1; done
-	$(VENV)/bin/swarm-nf compare $(S32)/paper-I-individual/results.json \
-		$(S32)/paper-I-swarm/results.json --out $(S32)/fig15_open.png \
+	for seed in 0 4000; do d=$(S32)/seeds-$$seed; \
+		for s in $(S32_PRESETS); do \
+			$(VENV)/bin/swarm-nf train --scenario $$s --runs 20 --seed $$seed --no-plots \
+				--out $$d/$$s || exit 1; done; \
+		$(VENV)/bin/swarm-nf train $(S32_PRODUCT) --runs 20 --seed $$seed --no-plots \
+			--out $$d/step-product || exit 1; \
+		$(VENV)/bin/swarm-nf train $(S32_PRODUCT) --set learner.beta_v=$(S32_PRODUCT_BETA) \
+			--runs 20 --seed $$seed --no-plots --out $$d/step-product-matched || exit 1; \
+		$(VENV)/bin/swarm-nf train --scenario paper-II-swarm --set learner.beta_v=$(S32_GROUPED_BETA) \
+			--runs 20 --seed $$seed --no-plots --out $$d/step-grouped-matched || exit 1; \
+	done
+	$(VENV)/bin/swarm-nf compare $(S32)/seeds-0/paper-I-individual/results.json \
+		$(S32)/seeds-0/paper-I-swarm/results.json --out $(S32)/fig15_open.png \
 		--routes $(S32)/fig13_open_routes.png --title "Simulation I, open square (Fig. 15a)"
-	$(VENV)/bin/swarm-nf compare $(S32)/paper-II-individual/results.json \
-		$(S32)/paper-II-swarm/results.json --out $(S32)/fig15_maze.png \
-		--routes $(S32)/fig14_maze_routes.png --title "Simulation II, maze (Fig. 15b)"
-	cd research && ../$(PY) report32.py ../$(S32) > ../$(S32)/report.md && cat ../$(S32)/report.md
+	$(VENV)/bin/swarm-nf compare $(S32)/seeds-0/paper-II-individual/results.json \
+		$(S32)/seeds-0/paper-II-swarm/results.json \
+		$(S32)/seeds-0/paper-II-individual-same-learner/results.json \
+		--label paper-II-individual --label paper-II-swarm \
+		--label "paper-II-individual-same-learner (no swarm rewards)" \
+		--out $(S32)/fig15_maze.png --routes $(S32)/fig14_maze_routes.png \
+		--title "Simulation II, maze (Fig. 15b)"
+	cd research && ../$(PY) report32.py ../$(S32) > ../$(S32)/report.md && \
+		../$(PY) critic_step.py $(foreach s,paper-II-individual paper-II-swarm \
+			paper-II-individual-same-learner step-product step-product-matched \
+			step-grouped-matched,../$(S32)/seeds-0/$(s)) >> ../$(S32)/report.md && \
+		cat ../$(S32)/report.md
 
 bench: $(BUILT)
 	$(PY) benchmarks/bench_core.py
