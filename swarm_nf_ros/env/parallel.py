@@ -33,7 +33,7 @@ from pettingzoo import ParallelEnv
 
 from swarm_nf_ros.config import ScenarioConfig
 from swarm_nf_ros.core.observation import observe
-from swarm_nf_ros.env.render import render_rgb
+from swarm_nf_ros.env.render import HumanWindow, render_rgb
 from swarm_nf_ros.errors import ConfigError, SwarmNfError
 from swarm_nf_ros.scenarios import resolve
 from swarm_nf_ros.world import Action, SwarmWorld, make_world
@@ -43,7 +43,10 @@ __all__ = ["STAY", "EnvError", "SwarmParallelEnv", "parallel_env"]
 STAY = 4
 """The grid's ``Discrete(5)`` action that stays where it is."""
 
-RENDER_MODES = ("rgb_array",)
+RENDER_MODES = ("human", "rgb_array")
+RENDER_FPS = 10
+"""Frames per second of ``render_mode="human"``: one step per 0.1 s, the ROS system's sim
+time (``step_period``)."""
 
 
 class EnvError(SwarmNfError, ValueError):
@@ -54,7 +57,8 @@ class SwarmParallelEnv(ParallelEnv):  # type: ignore[misc]  # pettingzoo ships n
     """One scenario's world (grid or continuous, 1-N agents) as a PettingZoo ``ParallelEnv``."""
 
     metadata: dict[str, Any] = {
-        "name": "swarm_nf_v0", "render_modes": list(RENDER_MODES), "is_parallelizable": True,
+        "name": "swarm_nf_v0", "render_modes": list(RENDER_MODES), "render_fps": RENDER_FPS,
+        "is_parallelizable": True,
     }
 
     def __init__(self, scenario: ScenarioConfig, render_mode: str | None = None) -> None:
@@ -79,6 +83,12 @@ class SwarmParallelEnv(ParallelEnv):  # type: ignore[misc]  # pettingzoo ships n
         if learner.inputs == "position+neighbour":
             low += [-learner.neighbour_clip] * 2
             high += [learner.neighbour_clip] * 2
+        self.state_space = spaces.Box(np.tile(low[:2], (len(self.possible_agents), 1)),
+                                      np.tile(high[:2], (len(self.possible_agents), 1)),
+                                      dtype=np.float64)
+        """Where :meth:`state` lies: every agent's position in the arena, shape (N, 2)."""
+        self._window = HumanWindow(f"{self.metadata['name']}: {scenario.name}", RENDER_FPS) \
+            if render_mode == "human" else None
         self.observation_spaces = {
             a: spaces.Box(np.array(low), np.array(high), dtype=np.float64)
             for a in self.possible_agents
@@ -106,6 +116,7 @@ class SwarmParallelEnv(ParallelEnv):  # type: ignore[misc]  # pettingzoo ships n
         world_seed = None if seed is None else np.random.SeedSequence(seed, spawn_key=(0,))
         self.world.reset(seed=world_seed, options=options)
         self.agents = list(self.world.agents)
+        self._draw()
         return {a: self._observe(a) for a in self.agents}, {a: {} for a in self.agents}
 
     def step(
@@ -131,17 +142,22 @@ class SwarmParallelEnv(ParallelEnv):  # type: ignore[misc]  # pettingzoo ships n
                 "swarm_in_band": band}
             for a, s in steps.items()
         }
+        self._draw()
         return obs, rewards, terminations, truncations, infos
 
     def render(self) -> np.ndarray | None:
-        """The arena and the agents as an RGB array (``render_mode="rgb_array"``), else None."""
-        if self.render_mode is None:
-            return None
-        return render_rgb(self.scenario.world, self.world.positions, self.agents,
-                          self.possible_agents)
+        """The arena and the agents as an RGB array (``render_mode="rgb_array"``); with
+        ``"human"`` it redraws the window (as every ``reset`` and ``step`` does) and returns
+        None; without a render mode, None."""
+        if self.render_mode == "rgb_array":
+            return self._picture()
+        self._draw()
+        return None
 
     def close(self) -> None:
-        """Nothing to release: the env holds no window, process or file."""
+        """Close the window of ``render_mode="human"``, if one is open."""
+        if self._window is not None:
+            self._window.close()
 
     def state(self) -> np.ndarray:
         """Every agent's position, in ``possible_agents`` order (arrived agents stay where they
@@ -150,6 +166,14 @@ class SwarmParallelEnv(ParallelEnv):  # type: ignore[misc]  # pettingzoo ships n
         return np.array([positions[a] for a in self.possible_agents], dtype=np.float64)
 
     # --- the boundary -------------------------------------------------------------------------
+
+    def _picture(self) -> np.ndarray:
+        return render_rgb(self.scenario.world, self.world.positions, self.agents,
+                          self.possible_agents)
+
+    def _draw(self) -> None:
+        if self._window is not None:
+            self._window.show(self._picture())
 
     def _observe(self, agent: str) -> np.ndarray:
         positions = self.world.positions

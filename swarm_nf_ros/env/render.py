@@ -1,4 +1,5 @@
-"""The arena and its agents as an RGB array, drawn with numpy alone (no window, no matplotlib).
+"""The arena and its agents as an RGB array, drawn with numpy alone, and a matplotlib window
+that shows it (``render_mode="human"``).
 
 y points up, as in the arena: row 0 of the array is the top edge. On the grid one cell is
 ``scale`` pixels wide; in continuous space one arena unit is.
@@ -6,14 +7,18 @@ y points up, as in the arena: row 0 of the array is the top edge. On the grid on
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
 from swarm_nf_ros.config import WorldConfig
 from swarm_nf_ros.world import Position
 
-__all__ = ["AGENT_COLOURS", "render_rgb"]
+__all__ = ["AGENT_COLOURS", "HumanWindow", "interactive_backend", "render_rgb"]
+
+_log = logging.getLogger("swarm_nf_ros.env")
 
 BACKGROUND = (255, 255, 255)
 GOAL = (170, 230, 170)
@@ -80,3 +85,66 @@ def _segment_distance(
                                                     0.0, 1.0)
     distance: np.ndarray = np.hypot(xs - (a[0] + s * ex), ys - (a[1] + s * ey))
     return distance
+
+
+def interactive_backend() -> str | None:
+    """matplotlib's backend if it can open a window, else None (no display: matplotlib falls
+    back to a non-interactive backend such as agg)."""
+    import matplotlib
+    from matplotlib.backends.registry import BackendFilter, backend_registry
+
+    backend = str(matplotlib.get_backend()).lower()
+    interactive: list[str] = backend_registry.list_builtin(  # type: ignore[no-untyped-call]
+        BackendFilter.INTERACTIVE)
+    return backend if backend in interactive else None
+
+
+class HumanWindow:
+    """A matplotlib window that shows each picture it is given, then lets the GUI run for one
+    frame (``1 / fps`` s). Without an interactive backend it logs one warning line, once, and
+    shows nothing."""
+
+    def __init__(self, title: str, fps: float) -> None:
+        self.title = title
+        self.interval = 1.0 / fps
+        self.figure: Any = None
+        self._image: Any = None
+        self._headless = False
+
+    def show(self, image: np.ndarray) -> None:
+        if self._headless:
+            return
+        if self.figure is None:
+            if not self._open(image):
+                return
+        else:
+            self._image.set_data(image)
+        canvas = self.figure.canvas
+        canvas.draw_idle()
+        canvas.flush_events()
+        canvas.start_event_loop(self.interval)
+
+    def _open(self, image: np.ndarray) -> bool:
+        if interactive_backend() is None:
+            import matplotlib
+
+            self._headless = True
+            _log.warning("render_mode='human': matplotlib has no display here (backend %s); "
+                         "nothing is drawn (render_mode='rgb_array' returns the pictures)",
+                         matplotlib.get_backend())
+            return False
+        import matplotlib.pyplot as plt
+
+        self.figure, ax = plt.subplots(num=self.title)
+        self._image = ax.imshow(image, interpolation="nearest")
+        ax.set_axis_off()
+        self.figure.tight_layout()
+        plt.show(block=False)
+        return True
+
+    def close(self) -> None:
+        if self.figure is not None:
+            import matplotlib.pyplot as plt
+
+            plt.close(self.figure)
+            self.figure = None

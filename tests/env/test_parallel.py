@@ -135,7 +135,7 @@ def test_an_action_outside_the_space_is_one_clear_error(name, action, message):
 
 def test_bad_scenario_arguments_are_config_errors():
     with pytest.raises(ConfigError, match="render_mode"):
-        parallel_env("paper-a", render_mode="human")
+        parallel_env("paper-a", render_mode="ansi")
     with pytest.raises(ConfigError, match="unknown scenario"):
         parallel_env("paper-z")
     with pytest.raises(ConfigError, match="learner.gamma"):

@@ -1,6 +1,9 @@
+import logging
+import warnings
+
 import numpy as np
 
-from swarm_nf_ros.env import parallel_env
+from swarm_nf_ros.env import parallel_env, render
 from swarm_nf_ros.env.render import AGENT_COLOURS, BACKGROUND, GOAL, WALL
 
 SCALE = 8
@@ -64,3 +67,40 @@ def test_wall_segments_are_drawn_as_lines():
     assert _pixel(image, 10.0, 5.0, 36, 0.0) == WALL
     assert _pixel(image, 10.0, 25.0, 36, 0.0) == BACKGROUND
     assert _pixel(image, 11.0, 5.0, 36, 0.0) == BACKGROUND
+
+
+def test_human_mode_without_a_display_says_so_in_one_line_and_draws_nothing(monkeypatch, caplog):
+    monkeypatch.setattr(render, "interactive_backend", lambda: None)
+    env = parallel_env("paper-b-swarm", render_mode="human")
+    with caplog.at_level(logging.WARNING, logger="swarm_nf_ros.env"):
+        env.reset(seed=0)
+        for _ in range(5):
+            env.step({"agent_0": 3, "agent_1": 0})
+        assert env.render() is None
+    env.close()
+    (record,) = caplog.records
+    assert record.getMessage().startswith("render_mode='human': matplotlib has no display here")
+    assert "\n" not in record.getMessage() and record.exc_info is None
+
+
+def test_human_mode_shows_each_step_in_a_matplotlib_window(monkeypatch):
+    import matplotlib.pyplot as plt
+
+    monkeypatch.setattr(render, "interactive_backend", lambda: "tkagg")  # drawn on agg here
+    shown = parallel_env("paper-b-swarm", render_mode="human")
+    pictures = parallel_env("paper-b-swarm", render_mode="rgb_array")
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", "FigureCanvasAgg is non-interactive")
+        shown.reset(seed=0)
+        pictures.reset(seed=0)
+        window = shown._window
+        assert window.figure is not None and plt.fignum_exists(window.figure.number)
+        assert np.array_equal(window._image.get_array(), pictures.render())
+        for action in (3, 3, 0):
+            shown.step({"agent_0": action, "agent_1": 0})
+            pictures.step({"agent_0": action, "agent_1": 0})
+            assert np.array_equal(window._image.get_array(), pictures.render())
+        assert shown.render() is None
+    number = window.figure.number
+    shown.close()
+    assert not plt.fignum_exists(number)
