@@ -43,6 +43,15 @@ def _add_scenario_args(p: argparse.ArgumentParser) -> None:
     )
 
 
+def _add_scenario_source_args(p: argparse.ArgumentParser) -> None:
+    """--scenario or --config, and --set: a scenario without a run's --episodes and --seed."""
+    src = p.add_mutually_exclusive_group()
+    src.add_argument("--scenario", metavar="NAME", help="a preset (see `swarm-nf scenarios`)")
+    src.add_argument("--config", metavar="FILE.yaml", help="a scenario file")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override one field (repeatable)")
+
+
 def _scenario(args: argparse.Namespace, **experiment: Any) -> ScenarioConfig:
     """The scenario the arguments name: --scenario or --config, --set, --episodes, --seed."""
     return resolve(
@@ -385,6 +394,19 @@ def cmd_arena(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_layout(args: argparse.Namespace) -> int:
+    from swarm_nf_ros.foxglove_layout import layout_json, write_layout
+
+    scenario = resolve(args.scenario, args.config, args.set)
+    if args.out is None:
+        sys.stdout.write(layout_json(scenario))
+        return 0
+    write_layout(scenario, Path(args.out))
+    print(f"{scenario.name}: a Foxglove layout for {scenario.world.n_agents} agent(s); "
+          f"wrote {args.out}")
+    return 0
+
+
 def cmd_scenarios(_args: argparse.Namespace) -> int:
     width = max(len(n) for n in SCENARIOS)
     for name, s in SCENARIOS.items():
@@ -435,7 +457,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--bag-name", metavar="NAME", help="bag name (default <scenario>-<time>)")
     p.add_argument("--bag-compression", choices=COMPRESSIONS, default=COMPRESSIONS[0],
                    help="chunk compression of the bag, done by the recorder's process "
-                   "(default zstd, as rosbag2's MCAP writer)")
+                   "(default zstd)")
     p.add_argument("--foreground-recorder", action="store_true",
                    help="record at normal CPU priority (default, as processes: the recorder "
                    "runs in SCHED_IDLE once it has matched every topic, and the world waits "
@@ -507,13 +529,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_compare)
 
     p = sub.add_parser("arena", help="draw a scenario's arena (walls, goals, starts) as a PNG")
-    src = p.add_mutually_exclusive_group()
-    src.add_argument("--scenario", metavar="NAME", help="a preset (see `swarm-nf scenarios`)")
-    src.add_argument("--config", metavar="FILE.yaml", help="a scenario file")
-    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                   help="override one field (repeatable)")
+    _add_scenario_source_args(p)
     p.add_argument("--out", required=True, metavar="FILE.png", help="the picture to write")
     p.set_defaults(func=cmd_arena)
+
+    p = sub.add_parser("layout", help="a Foxglove layout for a scenario's agents and arena, "
+                       "for its bags and its live view")
+    _add_scenario_source_args(p)
+    p.add_argument("--out", metavar="FILE.json", help="the layout to write (default: stdout)")
+    p.set_defaults(func=cmd_layout)
 
     p = sub.add_parser("scenarios", help="list the presets")
     p.set_defaults(func=cmd_scenarios)

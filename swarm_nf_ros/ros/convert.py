@@ -16,7 +16,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from swarm_nf_ros.errors import SwarmNfError
 from swarm_nf_ros.ros.events import Event, EventError, decode_event, encode_event
-from swarm_nf_ros.ros.names import CRASH_FLAG, Status
+from swarm_nf_ros.ros.names import CRASH_FLAG, FRAME_ID, Status
 from swarm_nf_ros.ros.scene import Shape
 from swarm_nf_ros.world import MOVES, Action
 
@@ -43,8 +43,6 @@ __all__ = [
     "stamp_ns",
     "status_from_msg",
 ]
-
-FRAME_ID = "arena"
 
 
 class MessageError(SwarmNfError, ValueError):

@@ -13,6 +13,7 @@ __all__ = [
     "CLOCK",
     "CRASH_FLAG",
     "EPISODE",
+    "FRAME_ID",
     "MARKERS",
     "POSES",
     "RECORDER_PROGRESS",
@@ -31,6 +32,9 @@ POSES = "/swarm/poses"
 EPISODE = "/swarm/episode"
 MARKERS = "/swarm/markers"
 RECORDER_PROGRESS = "/recorder/progress"
+
+FRAME_ID = "arena"
+"""The frame of the poses, rewards, actions and markers: the arena's, z up."""
 
 STEP_HISTORY = 100
 """Samples a per-step writer keeps (the depth of the "step" QoS): how far a reader may fall
