@@ -6,7 +6,14 @@ does: subprotocol ``foxglove.websocket.v1``, one channel per topic, ``cdr`` enco
 ``ros2msg`` schema text as the bag (:mod:`swarm_nf_ros.bag.msgdefs`), the CDR bytes forwarded as
 DDS delivered them. The protocol is the reference Python server, foxglove-websocket's
 ``FoxgloveServer`` (bound to 127.0.0.1 unless ``address`` says otherwise), on an asyncio loop
-in a thread of its own.
+in a thread of its own. Its server info names the ROS distribution (``ROS_DISTRO``), so the app
+takes its ROS 2 profile, as with the official bridge; its node name is
+:data:`~swarm_nf_ros.ros.names.FOXGLOVE_BRIDGE_NODE`, not the official bridge's.
+
+Time is wall-clock, as in the bags: each message goes out stamped with the time the bridge
+received it, and the server offers no ``time`` capability and no /clock time, so the app places
+messages by their arrival. The layout's plots read that receive time (``swarm-nf layout``);
+the messages' header stamps stay sim time.
 
 It never holds up the lockstep:
 
@@ -43,6 +50,7 @@ import argparse
 import asyncio
 import concurrent.futures
 import logging
+import os
 import sys
 import threading
 import time
@@ -66,6 +74,7 @@ from swarm_nf_ros.bag.msgdefs import definition_text
 from swarm_nf_ros.errors import SwarmNfError, describe_os_error
 from swarm_nf_ros.ros import convert
 from swarm_nf_ros.ros.events import EventError, RunAborted, RunFinished
+from swarm_nf_ros.ros.names import FOXGLOVE_BRIDGE_NODE
 from swarm_nf_ros.ros.params import BridgeSettings, read_bridge_settings
 from swarm_nf_ros.ros.recorder import system_topics
 from swarm_nf_ros.ros.runtime import node_main
@@ -86,6 +95,9 @@ with warnings.catch_warnings():
 
 __all__ = ["ClientCounts", "FoxgloveBridge", "main"]
 
+ROS_DISTRO = "jazzy"
+"""The ROS 2 distribution of the rclpy wheels; ``$ROS_DISTRO``, where a ROS install set it,
+wins."""
 _GRACE_S = 0.5
 _RECONCILE_S = 0.05
 _START_S = 30.0
@@ -175,6 +187,8 @@ class _Server(FoxgloveServer):
     def __init__(self, host: str, port: int, backlog: int, topics: dict[ChannelId, str],
                  listener: _Listener) -> None:
         super().__init__(host, port, "swarm_nf_ros", logger=_server_logger(),
+                         metadata={"ROS_DISTRO": os.environ.get("ROS_DISTRO") or ROS_DISTRO},
+                         session_id=str(time.time_ns()),
                          server_kwargs={"compression": None,
                                         "close_timeout": _CLOSE_TIMEOUT_S})
         self.backlog = backlog
@@ -389,7 +403,7 @@ class FoxgloveBridge(Node):
         context: Any = None,
         parameter_overrides: Sequence[Parameter] | None = None,
     ) -> None:
-        super().__init__("foxglove_bridge", context=context,
+        super().__init__(FOXGLOVE_BRIDGE_NODE, context=context,
                          parameter_overrides=list(parameter_overrides or []))
         self.settings: BridgeSettings = read_bridge_settings(self)
         s = self.settings

@@ -36,6 +36,7 @@ from swarm_nf_ros.ros.events import (
     RunFinished,
 )
 from swarm_nf_ros.progress import Progress, episode_progress
+from swarm_nf_ros.ros.names import FOXGLOVE_BRIDGE_NODE
 
 if TYPE_CHECKING:
     from swarm_nf_ros.ros.respawn import Respawner
@@ -266,7 +267,7 @@ def _write_params_file(opts: LaunchOptions, path: Path) -> None:
             **_recorder_params(opts), "background": opts.background_recorder}}
     world.setdefault("report_file", _report_file(opts, "world"))
     if opts.foxglove is not None:
-        doc["/foxglove_bridge"] = {"ros__parameters": dict(opts.foxglove)}
+        doc[f"/{FOXGLOVE_BRIDGE_NODE}"] = {"ros__parameters": dict(opts.foxglove)}
     doc["/world"] = {"ros__parameters": world}
     for i in range(opts.scenario.world.n_agents):
         agent = {"checkpoint": str((opts.out_dir / "learners" / f"agent_{i}.npz").resolve()),

@@ -13,6 +13,7 @@ __all__ = [
     "CLOCK",
     "CRASH_FLAG",
     "EPISODE",
+    "FOXGLOVE_BRIDGE_NODE",
     "FRAME_ID",
     "MARKERS",
     "POSES",
@@ -35,6 +36,10 @@ RECORDER_PROGRESS = "/recorder/progress"
 
 FRAME_ID = "arena"
 """The frame of the poses, rewards, actions and markers: the arena's, z up."""
+
+FOXGLOVE_BRIDGE_NODE = "swarm_foxglove_bridge"
+"""The live bridge's node name: not ``foxglove_bridge``, the official bridge's, which may run
+beside it."""
 
 STEP_HISTORY = 100
 """Samples a per-step writer keeps (the depth of the "step" QoS): how far a reader may fall

@@ -19,6 +19,7 @@ from websockets.sync.client import connect
 
 from swarm_nf_ros.bag.msgdefs import definition_text
 from swarm_nf_ros.bag.reader import BagReader
+from swarm_nf_ros.ros.names import FOXGLOVE_BRIDGE_NODE
 from swarm_nf_ros.ros.testing import poll_until
 
 SUBPROTOCOL = "foxglove.websocket.v1"  # what ROS's foxglove_bridge serves
@@ -198,7 +199,7 @@ def test_the_bridge_node_refuses_bad_parameters_and_subscribes_only_for_clients(
         executor = make_executor(context)
         executor.add_node(bridge)
         topics = lambda: {t for t, _ in bridge.get_subscriber_names_and_types_by_node(  # noqa: E731
-            "foxglove_bridge", "/")}
+            FOXGLOVE_BRIDGE_NODE, "/")}
         assert topics() == {"/swarm/episode"}  # no client: nothing but the events
         ws, channels = _client(bridge.port, time.monotonic() + 20)
         _subscribe(ws, channels, ["/swarm/poses"])
@@ -297,5 +298,63 @@ def test_the_bridge_counts_exactly_what_it_drops_for_a_client_that_does_not_read
                 f"{a.total_dropped})") in summary, summary
     finally:
         if bridge is not None:
+            bridge.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+
+def test_the_bridge_names_its_ros_distro_under_a_node_name_of_its_own_on_wall_clock_time(
+        domain_id, monkeypatch):
+    """The server info carries ROS_DISTRO (the app's ROS 2 profile) and no ``time`` capability:
+    the app places messages by their arrival, wall-clock like the bags' log times, and the
+    bridge stamps what it sends with the wall-clock time too."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.parameter import Parameter
+
+    from swarm_nf_ros.ros.foxglove_bridge import ROS_DISTRO, FoxgloveBridge
+    from swarm_nf_ros.ros.runtime import make_executor, spin_until
+
+    context = Context()
+    rclpy.init(context=context, domain_id=domain_id)
+    bridges = []
+    try:
+        infos = []
+        for distro in (None, "rolling"):
+            if distro is None:
+                monkeypatch.delenv("ROS_DISTRO", raising=False)
+            else:
+                monkeypatch.setenv("ROS_DISTRO", distro)
+            bridge = FoxgloveBridge(context=context,
+                                    parameter_overrides=[Parameter("port", value=0)])
+            bridges.append(bridge)
+            with connect(f"ws://127.0.0.1:{bridge.port}", subprotocols=[SUBPROTOCOL]) as ws:
+                infos.append(json.loads(ws.recv(timeout=10)))
+        assert [i["op"] for i in infos] == ["serverInfo", "serverInfo"]
+        assert [i["metadata"] for i in infos] == [{"ROS_DISTRO": ROS_DISTRO},
+                                                  {"ROS_DISTRO": "rolling"}]
+        assert ROS_DISTRO == "jazzy" and all("time" not in i["capabilities"] for i in infos)
+        assert infos[0]["sessionId"] != infos[1]["sessionId"]
+        bridge = bridges[0]
+        executor = make_executor(context)
+        executor.add_node(bridge)
+        names = lambda: set(bridge.get_node_names())  # noqa: E731
+        assert spin_until(executor, lambda: FOXGLOVE_BRIDGE_NODE in names(), 10)
+        assert FOXGLOVE_BRIDGE_NODE == "swarm_foxglove_bridge" and "foxglove_bridge" not in names()
+        ws, channels = _client(bridge.port, time.monotonic() + 20)
+        _subscribe(ws, channels, ["/swarm/poses"])
+        poll_until(lambda: bridge.subscribers("/swarm/poses") == 1, 10, "the client subscribed")
+        before = time.time_ns()
+        bridge.forward("/swarm/poses", b"\x00\x01\x00\x00")
+        frame = ws.recv(timeout=10)
+        after = time.time_ns()
+        assert isinstance(frame, bytes) and frame[0] == 0x01
+        _sub, sent_at = struct.unpack_from("<IQ", frame, 1)
+        assert before <= sent_at <= after  # wall clock, as a bag's log time
+        ws.close()
+        executor.remove_node(bridge)
+        executor.shutdown()
+    finally:
+        for bridge in bridges:
+            bridge.on_shutdown()
             bridge.destroy_node()
         rclpy.try_shutdown(context=context)
