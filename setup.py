@@ -1,6 +1,7 @@
 import hashlib
 import os
 import shutil
+from glob import glob
 from pathlib import Path
 
 import numpy
@@ -52,6 +53,9 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{package_name}"]),
         (f"share/{package_name}", ["package.xml"]),
+        # the presets' YAML examples and the Foxglove layout; the launch file, once there is one
+        (f"share/{package_name}/config", sorted(glob("config/*.yaml") + glob("config/*.json"))),
+        (f"share/{package_name}/launch", sorted(glob("launch/*.py"))),
     ],
     python_requires=">=3.11",
     install_requires=[
@@ -71,7 +75,10 @@ setup(
         "ros": ["ros-jazzy-rclpy[fastrtps]", "ros-jazzy-common-interfaces"],
         "test": ["pytest>=8", "mypy>=1.10", "types-PyYAML", "rosbags>=0.10",
                  # a WebSocket client for the --foxglove tests
-                 "websockets>=13"],
+                 "websockets>=13",
+                 # tests/test_colcon.py builds the package as a ROS user does (colcon-ros:
+                 # package.xml and the ament_python build type; colcon-bash: setup.bash)
+                 "colcon-core>=0.15", "colcon-ros>=0.5", "colcon-bash>=0.5"],
         # `make build` recompiles the learner in place with these (no isolated build).
         "build": ["Cython>=3.0,<4", "setuptools>=68"],
     },

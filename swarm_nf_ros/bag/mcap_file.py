@@ -34,7 +34,8 @@ __all__ = ["CHUNK_SIZE", "COMPRESSIONS", "MAGIC", "Compression", "McapFile"]
 
 Compression = Literal["zstd", "lz4", "none"]
 COMPRESSIONS: tuple[str, ...] = get_args(Compression)
-"""The chunk compressions, the first the default (rosbag2's MCAP writer's)."""
+"""The chunk compressions, the first the default (the project's; rosbag2's MCAP writer compresses
+nothing by default)."""
 ZSTD_LEVEL = 1
 """The ``mcap`` C++ library's ``CompressionLevel::Default`` for zstd."""
 
