@@ -162,6 +162,7 @@ def _check_initial_learners(scenario: ScenarioConfig) -> None:
 def cmd_run(args: argparse.Namespace) -> int:
     from swarm_nf_ros.ros.launch import (
         LaunchOptions,
+        check_bag_name,
         check_capacity,
         launch,
         memory_available_mib,
@@ -173,18 +174,14 @@ def cmd_run(args: argparse.Namespace) -> int:
     scenario = _scenario(args)
     check_capacity(scenario.world.n_agents, args.in_process, memory_available_mib())
     _check_initial_learners(scenario)
+    world_params = _world_params(args)
+    if args.bag_name is not None and not args.no_record:
+        check_bag_name(args.bag_name)
     stamp = time.strftime("%Y%m%d-%H%M%S")
     out = Path(args.out) if args.out else Path("out") / f"run-{scenario.name}-{stamp}"
     if (out / "run.json").exists():
         raise SwarmNfError(f"{out / 'run.json'} exists already, not overwriting")
     _writable_dir(out)
-    world_params: dict[str, Any] = {}
-    if args.mode:
-        world_params["mode"] = args.mode
-    if args.action_timeout is not None:
-        world_params["action_timeout"] = args.action_timeout
-    if args.recorder_window is not None:
-        world_params["recorder_window"] = args.recorder_window
     opts = LaunchOptions(
         scenario=scenario,
         scenario_name=None if args.config else (args.scenario or "paper-b-swarm"),
@@ -209,6 +206,21 @@ def cmd_run(args: argparse.Namespace) -> int:
     if code == 0 and not args.no_eval:
         _evaluate_run(scenario, out)
     return code
+
+
+def _world_params(args: argparse.Namespace) -> dict[str, Any]:
+    """``--mode``, ``--action-timeout`` and ``--recorder-window``, checked as the world checks
+    them (its LockstepConfig) before any node starts; an error names the flag."""
+    from swarm_nf_ros.ros.lockstep import LockstepConfig
+
+    flags = {"mode": args.mode, "action_timeout": args.action_timeout,
+             "recorder_window": args.recorder_window}
+    params = {k: v for k, v in flags.items() if v is not None}
+    try:
+        LockstepConfig(**params)
+    except ConfigError as exc:  # "action_timeout: must be ..."
+        raise ConfigError(f"--{exc}".replace("_", "-", 1)) from None
+    return params
 
 
 def _agent_params(args: argparse.Namespace) -> dict[str, Any]:

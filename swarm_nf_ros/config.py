@@ -71,6 +71,12 @@ _ARRANGEMENTS: dict[str, tuple[bool, tuple[tuple[bool, bool], ...]]] = {
 offset alone; the first is the position), and each group's (critic, actor) roles."""
 BaselineAlgorithm = Literal["qlearning", "sarsa"]
 Segment = tuple[tuple[float, float], tuple[float, float]]
+MAX_ARENA_SIDE = 1000
+"""The widest and highest arena: the world keeps maps of every cell (a 1000 x 1000 arena's take
+a few MiB; a continuous one's goal distance at a quarter of a unit, 128 MiB)."""
+MAX_AGENTS = 1000
+"""The most starts (agents) a scenario may have; ``swarm-nf run`` starts fewer (its own
+limit, swarm_nf_ros.ros.launch.MAX_AGENTS)."""
 
 
 def _require(condition: bool, name: str, message: str, value: object) -> None:
@@ -351,9 +357,13 @@ class WorldConfig:
     moment of a step (both move at once, in straight lines)."""
 
     def __post_init__(self) -> None:
-        _require(self.width >= 2, "width", "must be an integer >= 2", self.width)
-        _require(self.height >= 2, "height", "must be an integer >= 2", self.height)
+        for name in ("width", "height"):
+            _require(2 <= getattr(self, name) <= MAX_ARENA_SIDE, name,
+                     f"must be an integer in 2..{MAX_ARENA_SIDE}", getattr(self, name))
         _require(len(self.starts) >= 1, "starts", "must name at least one agent", self.starts)
+        if len(self.starts) > MAX_AGENTS:
+            raise ConfigError(f"starts: {len(self.starts)} agents; a scenario has at most "
+                              f"{MAX_AGENTS}")
         _require(len(self.goals) >= 1, "goals", "must name at least one goal area", self.goals)
         _require(self.max_steps >= 1, "max_steps", "must be >= 1", self.max_steps)
         _require(

@@ -15,7 +15,7 @@ from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
 from swarm_nf_ros.errors import SwarmNfError
-from swarm_nf_ros.ros.events import Event, EventError, decode_event, encode_event
+from swarm_nf_ros.ros.events import Event, EventError, decode_event, encode_event, shown
 from swarm_nf_ros.ros.names import CRASH_FLAG, Status
 from swarm_nf_ros.ros.scene import Shape
 from swarm_nf_ros.world import MOVES, Action
@@ -118,7 +118,7 @@ def checked_pose_list(
 ) -> list[tuple[float, float]]:
     """:func:`checked_poses` for poses already read (by :func:`poses_from_cdr`)."""
     if frame_id != FRAME_ID:
-        raise MessageError(f"poses: frame {frame_id!r}, not {FRAME_ID!r}")
+        raise MessageError(f"poses: frame {shown(frame_id)}, not {FRAME_ID!r}")
     if len(poses) != n_agents:
         raise MessageError(f"poses: {len(poses)} poses for {n_agents} agents")
     for i, (x, y) in enumerate(poses):
@@ -133,7 +133,7 @@ def checked_reward(msg: Vector3Stamped) -> tuple[int, float, Status, int, bool]:
     the status one of :class:`Status` and the episode a whole number >= 1."""
     v = msg.vector
     if msg.header.frame_id != FRAME_ID:
-        raise MessageError(f"reward: frame {msg.header.frame_id!r}, not {FRAME_ID!r}")
+        raise MessageError(f"reward: frame {shown(msg.header.frame_id)}, not {FRAME_ID!r}")
     if not math.isfinite(v.x):
         raise MessageError(f"reward: not finite: {v.x}")
     if v.y not in _STATUS_VALUES:

@@ -6,12 +6,18 @@ sends them, the agents, the recorder and the launcher's monitor follow them, and
 read them back from a recording; all of them go through :func:`encode_event` and
 :func:`decode_event` (:mod:`swarm_nf_ros.ros.convert` wraps them for rclpy messages), so a key or
 a spelling lives in one place.
+
+The world also writes every event it sends into its ``events_file``, one JSON line each with its
+time (:func:`event_line`). That file is the run's record: ``swarm-nf run`` builds run.json from it
+(:class:`EventFileReader`), never from what arrives on the topic, where any node may publish.
 """
 
 from __future__ import annotations
 
+import json
 from collections.abc import Mapping
 from dataclasses import dataclass
+from pathlib import Path
 from enum import StrEnum
 from typing import ClassVar
 
@@ -26,11 +32,14 @@ __all__ = [
     "EpisodeStarted",
     "Event",
     "EventError",
+    "EventFileReader",
     "EventKind",
     "RunAborted",
     "RunFinished",
     "decode_event",
     "encode_event",
+    "event_line",
+    "shown",
 ]
 
 
@@ -166,6 +175,14 @@ def encode_event(event: Event) -> tuple[EventKind, dict[str, str]]:
     return event.kind, {k: str(v) for k, v in values.items()}
 
 
+def shown(text: str, limit: int = 40) -> str:
+    """A value from a message, for an error: quoted, and cut (with its length) when long, so that
+    a foreign message is never logged whole."""
+    if len(text) <= limit:
+        return repr(text)
+    return f"{text[:limit]!r}... ({len(text)} characters)"
+
+
 class _Values:
     """Typed reads of an event's key-values; each failure names the event and the key."""
 
@@ -184,19 +201,21 @@ class _Values:
         try:
             return int(value)
         except ValueError:
-            raise EventError(f"{self._kind} event: {key} is not an integer: {value!r}") from None
+            raise EventError(
+                f"{self._kind} event: {key} is not an integer: {shown(value)}") from None
 
     def number(self, key: str) -> float:
         value = self.text(key)
         try:
             return float(value)
         except ValueError:
-            raise EventError(f"{self._kind} event: {key} is not a number: {value!r}") from None
+            raise EventError(
+                f"{self._kind} event: {key} is not a number: {shown(value)}") from None
 
     def flag(self, key: str) -> bool:
         value = self.text(key)
         if value not in ("True", "False"):
-            raise EventError(f"{self._kind} event: {key} is not True or False: {value!r}")
+            raise EventError(f"{self._kind} event: {key} is not True or False: {shown(value)}")
         return value == "True"
 
     def arrivals(self, key: str) -> tuple[int | None, ...]:
@@ -205,7 +224,7 @@ class _Values:
             return tuple(int(a) if a else None for a in value.split(","))
         except ValueError:
             raise EventError(
-                f"{self._kind} event: {key} is not a list of steps: {value!r}") from None
+                f"{self._kind} event: {key} is not a list of steps: {shown(value)}") from None
 
 
 _KEYS: dict[str, frozenset[str]] = {
@@ -222,7 +241,11 @@ def decode_event(kind: str, values: Mapping[str, str]) -> Event:
     :class:`EventError` for anything else (an unknown kind, a key too many or too few)."""
     extra = set(values) - _KEYS.get(kind, set(values))
     if extra:
-        raise EventError(f"{kind} event: unknown key(s) {', '.join(sorted(map(repr, extra)))}")
+        keys = ", ".join(map(shown, sorted(extra)[:5]))
+        raise EventError(f"{kind} event: unknown key(s) {keys}"
+                         + (f" and {len(extra) - 5} more" if len(extra) > 5 else ""))
+    if len(kind) > 40:
+        raise EventError(f"not an episode event: {shown(kind)}")
     v = _Values(kind, values)
     if kind == EventKind.START:
         return EpisodeStarted(v.integer("episode"), v.integer("step"))
@@ -244,4 +267,43 @@ def decode_event(kind: str, values: Mapping[str, str]) -> Event:
         return AgentBack(v.integer("episode"), v.integer("agent"), v.integer("step"),
                          v.integer("ns"), v.integer("returns"), v.flag("acting"),
                          v.number("held_s"))
-    raise EventError(f"not an episode event: {kind!r}")
+    raise EventError(f"not an episode event: {shown(kind)}")
+
+
+def event_line(event: Event, ns: int, t: float) -> str:
+    """One line of the world's ``events_file``: the event as the wire carries it, its stamp and
+    ``t`` (``time.monotonic()``, which every process of the machine shares)."""
+    kind, values = encode_event(event)
+    return json.dumps({"t": t, "ns": ns, "kind": kind.value, "values": values}) + "\n"
+
+
+class EventFileReader:
+    """Follows a world's ``events_file`` while the world appends to it: each :meth:`read`
+    returns the events of the lines completed since, as (t, stamp, event). A line that is not
+    one (the file of another program) is counted in :attr:`bad` and skipped."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+        self.bad = 0
+        self._offset = 0
+        self._partial = b""
+
+    def read(self) -> list[tuple[float, int, Event]]:
+        try:
+            with open(self.path, "rb") as fh:
+                fh.seek(self._offset)
+                data = fh.read()
+        except FileNotFoundError:
+            return []
+        self._offset += len(data)
+        *lines, self._partial = (self._partial + data).split(b"\n")
+        out: list[tuple[float, int, Event]] = []
+        for line in lines:
+            try:
+                row = json.loads(line)
+                values = {str(k): str(v) for k, v in row["values"].items()}
+                out.append((float(row["t"]), int(row["ns"]),
+                            decode_event(str(row["kind"]), values)))
+            except (ValueError, TypeError, KeyError, AttributeError):  # EventError among them
+                self.bad += 1
+        return out

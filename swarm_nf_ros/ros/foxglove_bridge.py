@@ -111,8 +111,42 @@ def _type_name(cls: type) -> str:
     return f"{cls.__module__.split('.')[0]}/msg/{cls.__name__}"
 
 
+_SHOWN = 64
+"""The longest text of a client's that the server's log shows as it is."""
+_LINE = 300
+"""The longest line the server's log writes."""
+
+
+def _shown(value: object) -> object:
+    """A client's message (or any long text) in the log: its type and size, never itself."""
+    if isinstance(value, str) and len(value) > _SHOWN:
+        return f"<a text message of {len(value)} characters>"
+    if isinstance(value, bytes | bytearray | memoryview) and len(value) > _SHOWN:
+        return f"<a binary message of {len(value)} bytes>"
+    return value
+
+
+class _OneLine(logging.Filter):
+    """The server logs a client message it cannot handle whole, with a traceback, and a client
+    can send megabytes: each line shows long texts by type and size, an error as its type and
+    the start of its text, and is cut at :data:`_LINE` characters."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        if isinstance(record.args, tuple):
+            record.args = tuple(_shown(a) for a in record.args)
+        line = record.getMessage()
+        if record.exc_info and record.exc_info[1] is not None:
+            exc = record.exc_info[1]
+            line += f": {type(exc).__name__}: {exc}"
+        record.msg = line if len(line) <= _LINE else f"{line[:_LINE]}... (cut)"
+        record.args, record.exc_info, record.exc_text = None, None, None
+        return True
+
+
 def _server_logger() -> logging.Logger:
     logger = logging.getLogger("swarm_nf_ros.foxglove_bridge.server")
+    if not logger.filters:
+        logger.addFilter(_OneLine())
     if not logger.handlers:
         handler = logging.StreamHandler(sys.stderr)
         handler.setFormatter(logging.Formatter("[foxglove_bridge.server] %(message)s"))

@@ -64,10 +64,14 @@ class PublisherGuard:
         self._checked_at = -CHECK_PERIOD_S
         self._cleared: dict[str, int] = {}
         """Topics cleared with more than one publisher, and with how many."""
+        self.retired: set[bytes] = set()
+        """Endpoint GIDs of dead processes that the graph may still show for a while (an
+        agent's predecessor under respawn): not counted."""
 
     def publishers(self, topic: str) -> list[NodeId]:
         return [(i.node_namespace, i.node_name)
-                for i in self._node.get_publishers_info_by_topic(topic)]
+                for i in self._node.get_publishers_info_by_topic(topic)
+                if bytes(i.endpoint_gid) not in self.retired]
 
     def admit(self, topic: str, publisher_count: int, deliver: Callable[[], None]) -> None:
         """Let one message of ``topic`` through (``deliver()``) unless its publishers are in
@@ -100,38 +104,43 @@ class PublisherGuard:
         if now - self._checked_at >= CHECK_PERIOD_S:
             self.check_all(now)
 
-    def check_all(self, now: float | None = None) -> bool:
+    def check_all(self, now: float | None = None, *, settle: bool = False) -> bool:
         """Check every topic the node reads now; True if every one is clear (no foreign
-        publisher stopped the guard, and no name is pending)."""
+        publisher stopped the guard, and no name is pending). ``settle``: a publisher whose
+        name is not resolved yet is foreign now (a last check, before a bag is closed)."""
         now = time.monotonic() if now is None else now
         self._checked_at = now
         clear = True
         for topic in self.topics:
             if self.stopped:
                 return False
-            clear = self._clear(topic, now) and clear
+            clear = self._clear(topic, now, settle) and clear
         return clear and not self.stopped
 
-    def _clear(self, topic: str, now: float) -> bool:
+    def report(self, foreign: Foreign) -> bool:
+        """Report a foreign publisher (once); False if the guard has stopped for it."""
+        line = foreign.describe()
+        if line not in self.foreign:
+            self.foreign[line] = foreign
+            if not self.allow:
+                self.stopped = True
+                self._held.clear()
+            self._on_foreign(foreign)
+        return not self.stopped
+
+    def _clear(self, topic: str, now: float, settle: bool = False) -> bool:
         """Whether ``topic``'s messages may go through now (foreign ones reported)."""
         since = self._pending_since.get(topic)
         verdict = self.policy.judge(
             topic, self.publishers(topic),
-            settled=since is not None and now - since >= RESOLVE_S)
+            settled=settle or (since is not None and now - since >= RESOLVE_S))
         if verdict.pending:
             self._pending_since.setdefault(topic, now)
         else:
             self._pending_since.pop(topic, None)
         for foreign in verdict.foreign:
-            line = foreign.describe()
-            if line not in self.foreign:
-                self.foreign[line] = foreign
-                if not self.allow:
-                    self.stopped = True
-                    self._held.clear()
-                self._on_foreign(foreign)
-                if self.stopped:
-                    return False
+            if not self.report(foreign):
+                return False
         return not verdict.pending
 
     def _release(self, topic: str) -> None:

@@ -2,7 +2,8 @@
 
 There is no ``ros2 launch`` in the PyPI wheels, so this is the launcher: it writes one
 ``--params-file`` with the shared ``/**`` keys, starts ``world_node``, every ``agent_node`` and
-the recorder, follows the episode events (progress, and the run's record), stops every child
+the recorder, follows the world's own record of its episode events (its ``events_file``: the
+progress, and the run's record; any node may publish on /swarm/episode), stops every child
 cleanly on Ctrl-C and reports each node's exit status in ``run.json`` (:class:`RunReport`).
 """
 
@@ -32,6 +33,7 @@ from swarm_nf_ros.ros.events import (
     EpisodeStarted,
     Event,
     EventError,
+    EventFileReader,
     RunAborted,
     RunFinished,
 )
@@ -39,17 +41,17 @@ from swarm_nf_ros.progress import Progress, episode_progress
 
 if TYPE_CHECKING:
     from swarm_nf_ros.ros.respawn import Respawner
-    from swarm_nf_ros.ros.system import InProcessRun
 
 __all__ = [
-    "LaunchOptions", "RunLog", "RunReport", "launch", "pick_free_domain", "write_run_report",
+    "LaunchOptions", "RunLog", "RunReport", "check_bag_name", "launch", "pick_free_domain",
+    "write_run_report",
 ]
 
 _STOP_GRACE_S = 10.0
 MAX_DOMAIN_ID = 232
 """The highest domain id whose DDS ports fit below 65536 (Fast DDS refuses higher ones)."""
 _LINGERING: list[Any] = []
-"""Monitors whose DDS teardown is left to the end of the process (see ``_Monitor.close``)."""
+"""Nodes whose DDS teardown is left to the end of the process (see ``_Graph.close``)."""
 
 
 @dataclass(frozen=True)
@@ -140,6 +142,15 @@ def check_capacity(n_agents: int, in_process: bool, available_mib: float | None)
             f"{n_agents} agents need about {need} MiB ({nodes} nodes"
             + (" in one process" if in_process else f" x {NODE_MIB} MiB")
             + f"), only {available_mib:.0f} MiB are available")
+
+
+def check_bag_name(name: str) -> str:
+    """``--bag-name``: one path component that stays inside ``--bag-root`` (one line if not)."""
+    if (not name or name in (".", "..") or "/" in name or "\\" in name or "\0" in name
+            or name != name.strip()):
+        raise SwarmNfError(f"--bag-name: must be one folder name inside --bag-root (no '/', "
+                           f"not '.' or '..'), got {name!r}")
+    return name
 
 
 BUSY_CPU = 0.4
@@ -246,12 +257,32 @@ def _report_file(opts: LaunchOptions, node: str) -> str:
     return str((opts.out_dir / "logs" / f"{node}.guard.json").resolve())
 
 
+def _events_file(opts: LaunchOptions) -> Path:
+    """The world's record of the events it sent: the run's record (run.json is built from it)."""
+    return (opts.out_dir / "logs" / "world.events.jsonl").resolve()
+
+
+def _respawn_file(opts: LaunchOptions) -> Path:
+    """Where the launcher lists the agent processes it started again (the world reads it)."""
+    return (opts.out_dir / "logs" / "respawned.jsonl").resolve()
+
+
+def _world_files(opts: LaunchOptions) -> dict[str, str]:
+    """The world's files, none left from an earlier launch into the same folder."""
+    files = {"report_file": _report_file(opts, "world"), "events_file": str(_events_file(opts))}
+    if opts.respawn:
+        files["respawn_file"] = str(_respawn_file(opts))
+    for path in files.values():
+        Path(path).unlink(missing_ok=True)
+    return files
+
+
 def _recorder_params(opts: LaunchOptions) -> dict[str, Any]:
     assert opts.bag_root is not None
     # The recorder's progress counts the agents' diagnostics with their period.
     every = {k: v for k, v in opts.agent_params.items() if k == "diagnostics_every"}
     return {"bag_root": str(opts.bag_root.resolve()), "bag_name": opts.bag_name,
-            **every, **opts.recorder_params}
+            "world_events_file": str(_events_file(opts)), **every, **opts.recorder_params}
 
 
 def _write_params_file(opts: LaunchOptions, path: Path) -> None:
@@ -264,7 +295,7 @@ def _write_params_file(opts: LaunchOptions, path: Path) -> None:
         shared["recorder"] = True  # the world and the agents wait for it
         doc["/recorder"] = {"ros__parameters": {
             **_recorder_params(opts), "background": opts.background_recorder}}
-    world.setdefault("report_file", _report_file(opts, "world"))
+    world = {**_world_files(opts), **world}
     if opts.foxglove is not None:
         doc["/foxglove_bridge"] = {"ros__parameters": dict(opts.foxglove)}
     doc["/world"] = {"ros__parameters": world}
@@ -317,12 +348,12 @@ class RunLog:
 
 
 class _Monitor:
-    """Follows /swarm/episode in its own context (or an in-process run's) into a :class:`RunLog`."""
+    """Follows /swarm/episode live in a context of its own into a :class:`RunLog` (for a
+    benchmark whose monitor runs on another host than the world). An event counts only while
+    the graph shows the world as the topic's only publisher: messages carry no publisher
+    identity (docs/security.md). ``swarm-nf run`` reads the world's own record instead."""
 
-    def __init__(
-        self, domain_id: int, episodes: int, progress: bool, name: str,
-        run: InProcessRun | None = None,
-    ) -> None:
+    def __init__(self, domain_id: int, episodes: int, progress: bool, name: str) -> None:
         import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
         from rclpy.context import Context
@@ -331,21 +362,26 @@ class _Monitor:
         from swarm_nf_ros.ros.runtime import make_executor
         from swarm_nf_ros.ros.topics import EPISODE, EVENT_QOS
 
-        self._owns_context = run is None
-        if run is None:
-            self.context = Context()
-            rclpy.init(context=self.context, domain_id=domain_id)
-        else:
-            self.context = run.context
+        self.context = Context()
+        rclpy.init(context=self.context, domain_id=domain_id)
         self.node = Node("swarm_nf_monitor", context=self.context)
         self.node.create_subscription(DiagnosticArray, EPISODE, self._on_event, EVENT_QOS)
-        self.executor = make_executor(self.context) if run is None else run.executor
+        self.executor = make_executor(self.context)
         self.executor.add_node(self.node)
         self.log = RunLog(episode_progress(episodes, name) if progress else None)
+        self.ignored = 0
+        """Events that came while another node than the world published on the topic."""
 
     def _on_event(self, msg: Any) -> None:
         from swarm_nf_ros.ros.convert import event_from_msg
+        from swarm_nf_ros.ros.policy import WORLD
+        from swarm_nf_ros.ros.topics import EPISODE
 
+        writers = [(i.node_namespace, i.node_name)
+                   for i in self.node.get_publishers_info_by_topic(EPISODE)]
+        if writers != [WORLD]:
+            self.ignored += 1
+            return
         try:
             _, event = event_from_msg(msg)
         except EventError as exc:
@@ -357,21 +393,69 @@ class _Monitor:
     def spin_once(self, timeout_s: float) -> None:
         self.executor.spin_once(timeout_sec=timeout_s)
 
-    def close(self, destroy: bool = True) -> None:
-        """``destroy=False`` leaves the node's DDS participant to the end of the process: the
-        children have just exited, and Fast DDS 2.14 can spin forever in ``destroy_node`` when a
-        peer exits at the same moment."""
+    def close(self) -> None:
         import rclpy
 
         self.log.close()
-        if not destroy:
-            _LINGERING.append(self)
-            return
         self.executor.remove_node(self.node)
         self.node.destroy_node()
-        if self._owns_context:
-            self.executor.shutdown()
-            rclpy.try_shutdown(context=self.context)
+        self.executor.shutdown()
+        rclpy.try_shutdown(context=self.context)
+
+
+class _Graph:
+    """The launcher's view of the ROS graph under ``--respawn``: whether a dead agent process
+    has left it. Discovery runs in rmw's own threads, so nothing is spun."""
+
+    def __init__(self, domain_id: int) -> None:
+        import rclpy
+        from rclpy.context import Context
+        from rclpy.node import Node
+
+        self.context = Context()
+        rclpy.init(context=self.context, domain_id=domain_id)
+        self.node = Node("swarm_nf_launcher", context=self.context)
+
+    def gone(self, agent: str) -> bool:
+        """No writer under node ``agent``'s name is left on its topics."""
+        from swarm_nf_ros.ros.names import action_topic, diagnostics_topic
+        from swarm_nf_ros.ros.policy import agent_node_id
+
+        index = int(agent.removeprefix("agent_"))
+        node = agent_node_id(index)
+        return not any((i.node_namespace, i.node_name) == node
+                       for topic in (action_topic(index), diagnostics_topic(index))
+                       for i in self.node.get_publishers_info_by_topic(topic))
+
+    def close(self) -> None:
+        """The node's DDS participant is left to the end of the process: the children have just
+        exited, and Fast DDS 2.14 can spin forever in ``destroy_node`` when a peer exits at the
+        same moment."""
+        _LINGERING.append(self)
+
+
+class _Record:
+    """Follows the world's ``events_file`` into a :class:`RunLog` (the run's record)."""
+
+    def __init__(self, opts: LaunchOptions) -> None:
+        exp = opts.scenario.experiment
+        self.reader = EventFileReader(_events_file(opts))
+        self.log = RunLog(episode_progress(exp.episodes, opts.scenario.name)
+                          if opts.progress else None)
+
+    def follow(self) -> bool:
+        """Take what the world has written since; False (a predicate that spins on)."""
+        for t, _ns, event in self.reader.read():
+            self.log.on_event(event, t)
+        return False
+
+    def close(self) -> RunLog:
+        self.follow()
+        self.log.close()
+        if self.reader.bad:
+            print(f"{self.reader.path}: {self.reader.bad} line(s) that are not episode events "
+                  "skipped", file=sys.stderr)
+        return self.log
 
 
 def _describe_exit(code: int | None) -> str:
@@ -409,55 +493,59 @@ def _launch_processes(
     params_file = opts.out_dir / "params.yaml"
     _write_params_file(opts, params_file)
     ros_args = ["--ros-args", "--params-file", str(params_file)]
+    # -P: the children import the installed package, never a checkout in the current folder.
+    py = [sys.executable, "-P", "-m"]
     commands: dict[str, list[str]] = {}
     if opts.bag_root is not None:
-        commands["recorder"] = [sys.executable, "-m", "swarm_nf_ros.ros.recorder", *ros_args]
+        commands["recorder"] = [*py, "swarm_nf_ros.ros.recorder", *ros_args]
     if opts.foxglove is not None:
-        commands["foxglove_bridge"] = [
-            sys.executable, "-m", "swarm_nf_ros.ros.foxglove_bridge", *ros_args]
-    commands["world"] = [sys.executable, "-m", "swarm_nf_ros.ros.world_node", *ros_args]
+        commands["foxglove_bridge"] = [*py, "swarm_nf_ros.ros.foxglove_bridge", *ros_args]
+    commands["world"] = [*py, "swarm_nf_ros.ros.world_node", *ros_args]
     for i in range(opts.scenario.world.n_agents):
-        commands[f"agent_{i}"] = [
-            sys.executable, "-m", "swarm_nf_ros.ros.agent_node", "--index", str(i), *ros_args,
-        ]
+        commands[f"agent_{i}"] = [*py, "swarm_nf_ros.ros.agent_node", "--index", str(i),
+                                  *ros_args]
     t0 = time.monotonic()
-    monitor = _Monitor(domain_id, opts.scenario.experiment.episodes, opts.progress,
-                       opts.scenario.name)
+    record = _Record(opts)
+    log = record.log
+    graph = _Graph(domain_id) if opts.respawn else None
     procs: dict[str, subprocess.Popen[bytes]] = {}
     try:
         for name, cmd in commands.items():
             if stop.requested:
                 break
-            with open(logs / f"{name}.log", "wb") as log:
+            with open(logs / f"{name}.log", "wb") as out:
                 procs[name] = subprocess.Popen(
-                    cmd, env=env, stdout=log, stderr=subprocess.STDOUT,
+                    cmd, env=env, stdout=out, stderr=subprocess.STDOUT,
                     preexec_fn=_die_with_parent,
                 )
         recorder = procs.get("recorder")
         respawner = _respawner(opts, commands, env, logs, t0)
         while not stop.requested and procs["world"].poll() is None:
-            monitor.spin_once(0.1)
-            if recorder is not None and recorder.poll() is not None and monitor.log.final is None:
+            time.sleep(0.1)
+            record.follow()
+            if recorder is not None and recorder.poll() is not None and log.final is None:
                 # The recorder died mid-run (a full disk, say): the run is not recorded any
                 # more, so it stops now rather than go on unrecorded.
                 failure = _recorder_failure(logs / "recorder.log", recorder.returncode)
                 break
-            if respawner and monitor.log.first_step_at is not None and monitor.log.final is None:
-                respawner.check(procs, time.monotonic())
+            if respawner and graph and log.first_step_at is not None and log.final is None:
+                respawner.check(procs, time.monotonic(), graph.gone)
         deadline = time.monotonic() + (0 if failure else _STOP_GRACE_S)
         while (not stop.requested and any(p.poll() is None for p in procs.values())
                and time.monotonic() < deadline):
-            monitor.spin_once(0.1)
+            time.sleep(0.1)
     finally:
         _stop(procs)
-        monitor.close(destroy=False)
+        if graph is not None:
+            graph.close()
+    log = record.close()
     codes = {name: p.returncode for name, p in procs.items()}
     remove_stale_shm()  # what the children's hard exit left in /dev/shm
     restarts: tuple[dict[str, Any], ...] = ()
     if respawner is not None:
-        respawner.on_back(monitor.log.backs)
+        respawner.on_back(log.backs)
         restarts = tuple(r.as_json() for r in respawner.restarts)
-    return _report(opts, monitor.log, codes, domain_id, t0, stop.requested, failure, restarts)
+    return _report(opts, log, codes, domain_id, t0, stop.requested, failure, restarts)
 
 
 def _respawner(
@@ -478,7 +566,7 @@ def _respawner(
 
     if not opts.respawn:
         return None
-    return Respawner(opts.respawn, opts.out_dir / "learners", start, t0)
+    return Respawner(opts.respawn, opts.out_dir / "learners", start, t0, _respawn_file(opts))
 
 
 def _launch_in_process(opts: LaunchOptions, domain_id: int, stop: _StopRequest) -> int:
@@ -500,15 +588,14 @@ def _launch_in_process(opts: LaunchOptions, domain_id: int, stop: _StopRequest) 
     shared = _shared_params(opts)
     if opts.bag_root is not None:
         shared["recorder"] = True  # the world and the agents wait for it
+    record = _Record(opts)
     run = run_in_process(
         as_params(shared), domain_id=domain_id,
         agent_params=agent_params,
-        world_params=as_params({"report_file": _report_file(opts, "world"), **opts.world_params}),
+        world_params=as_params({**_world_files(opts), **opts.world_params}),
         recorder_params=None if opts.bag_root is None else as_params(
             {**_recorder_params(opts), "writer_process": True}),
     )
-    monitor = _Monitor(domain_id, opts.scenario.experiment.episodes, opts.progress,
-                       opts.scenario.name, run)
     failure: str | None = None
 
     def recorder_failed() -> bool:
@@ -516,7 +603,8 @@ def _launch_in_process(opts: LaunchOptions, domain_id: int, stop: _StopRequest) 
             run.recorder.done.done() and not run.world.done.done())
 
     try:
-        spin_until(run.executor, lambda: stop.requested or run.finished() or recorder_failed())
+        spin_until(run.executor, lambda: record.follow() or stop.requested or run.finished()
+                   or recorder_failed())
         if recorder_failed():
             assert run.recorder is not None
             failure = f"recorder: {run.recorder.error}; the run was stopped"
@@ -525,16 +613,14 @@ def _launch_in_process(opts: LaunchOptions, domain_id: int, stop: _StopRequest) 
         elif stop.requested:
             for agent in run.agents:
                 agent.on_shutdown()
-        else:
-            spin_until(run.executor, lambda: monitor.log.final is not None, 2.0)  # the last events
     finally:
-        monitor.close()
         run.close()
+    log = record.close()
     codes = {"world": 1 if run.world.error else 0,
              **{f"agent_{a.index}": 1 if a.error else 0 for a in run.agents}}
     if run.recorder is not None:
         codes["recorder"] = 1 if run.recorder.error else 0
-    return _report(opts, monitor.log, codes, domain_id, t0, stop.requested, failure)
+    return _report(opts, log, codes, domain_id, t0, stop.requested, failure)
 
 
 @dataclass(frozen=True)
@@ -697,7 +783,7 @@ def launch(opts: LaunchOptions) -> int:
     if opts.bag_root is not None:
         from swarm_nf_ros.ros.recorder import default_bag_name
 
-        name = opts.bag_name or default_bag_name(opts.scenario.name)
+        name = check_bag_name(opts.bag_name or default_bag_name(opts.scenario.name))
         if (opts.bag_root / name).exists():
             raise SwarmNfError(f"{opts.bag_root / name} exists already, not overwriting")
         opts = dataclasses.replace(opts, bag_name=name)

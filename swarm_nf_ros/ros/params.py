@@ -66,6 +66,11 @@ _WORLD_PARAMS: dict[str, tuple[Any, str]] = {
                      "(and at each episode's end); 0: none (the arena's still once per episode)"),
     "respawn": (False, "hold the lockstep while an agent's process is gone, until a new one "
                 "joins (swarm-nf run --respawn sets it)"),
+    "respawn_file": ("", "under respawn: where the launcher lists the agent processes it "
+                     "started again; a new writer of an agent is only taken as its next process "
+                     "once listed there"),
+    "events_file": ("", "append every episode event sent here, one JSON line each (the run's "
+                    "record that swarm-nf run reads); empty: nowhere"),
 }
 _WORLD_TIMEOUT = ("seconds without a message from the world after which this node ends by "
                   "itself (an agent saves its learner first); 0: wait for ever")
@@ -98,6 +103,8 @@ _RECORDER_PARAMS: dict[str, tuple[Any, str]] = {
     "world_timeout": (10.0, _WORLD_TIMEOUT),
     "diagnostics_every": (1, "the agents' diagnostics_every: the progress counts an agent's "
                           "diagnostics as written up to this many steps - 1 past the newest"),
+    "world_events_file": ("", "the world's events_file: an end event is believed there when "
+                          "the graph shows other publishers than the world on /swarm/episode"),
 }
 
 
@@ -117,6 +124,10 @@ class WorldSettings:
     guard: GuardSettings = GuardSettings()
     marker_every: int = 10
     """Steps between two frames of the agents' markers; 0: none."""
+    events_file: str = ""
+    """Where every episode event sent is appended (empty: nowhere)."""
+    respawn_file: str = ""
+    """Under respawn: the launcher's list of the agent processes it started again."""
 
 
 @dataclass(frozen=True)
@@ -136,6 +147,8 @@ class RecorderSettings:
     step_period_ns: int = 100_000_000
     diagnostics_every: int = 1
     """What the agents were given (swarm_nf_ros.ros.recorder_progress)."""
+    world_events_file: str = ""
+    """The world's ``events_file`` (empty: none), read to confirm the run's end."""
 
 
 @dataclass(frozen=True)
@@ -225,7 +238,8 @@ def read_world_settings(node: Node) -> WorldSettings:
         raise ConfigError(f"parameter marker_every: must be >= 0, got {values['marker_every']}")
     return WorldSettings(
         scenario=scenario, lockstep=lockstep, guard=_guard(values),
-        marker_every=values["marker_every"],
+        marker_every=values["marker_every"], events_file=values["events_file"],
+        respawn_file=values["respawn_file"],
     )
 
 
@@ -247,6 +261,7 @@ def read_recorder_settings(node: Node) -> RecorderSettings:
         world_timeout=check_world_timeout(values["world_timeout"]),
         step_period_ns=round(values["step_period"] * 1e9),
         diagnostics_every=_at_least_one("diagnostics_every", values["diagnostics_every"]),
+        world_events_file=values["world_events_file"],
     )
 
 

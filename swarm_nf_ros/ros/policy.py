@@ -17,6 +17,10 @@ announced a ROS node name. A name the graph has not resolved yet (the graph lear
 moment before the name of its node) is *pending* until ``settled``. What a node does with a
 foreign publisher (the world stops the run, unless ``allow_foreign_publishers``) is the node's;
 docs/security.md has the threat model.
+
+An agent's new process under ``swarm-nf run --respawn`` is no exception: it is started only once
+its predecessor has left the graph, so the policy never allows two writers of one agent. The
+world also checks that a new writer is the process the launcher started (:func:`gid_pid`).
 """
 
 from __future__ import annotations
@@ -49,6 +53,7 @@ __all__ = [
     "Verdict",
     "agent_node_id",
     "describe_node",
+    "gid_pid",
 ]
 
 MARKERS = "/swarm/markers"
@@ -64,6 +69,14 @@ FOREIGN_PUBLISHERS_KEY = "swarm_nf.foreign_publishers"
 UNKNOWN_NAME = "_NODE_NAME_UNKNOWN_"
 UNKNOWN_NAMESPACE = "_NODE_NAMESPACE_UNKNOWN_"
 """What the graph reports for an endpoint whose node name it does not (yet) know."""
+
+
+def gid_pid(gid: bytes) -> int:
+    """The low 16 bits of the process id that Fast DDS (2.14) writes into bytes 4-5 of every
+    GUID prefix, so of every endpoint GID the graph reports. It is not authentication (a
+    participant's prefix can be configured), only a check that a writer is in the process the
+    launcher started; a node uses it only after finding its own pid in its own GID."""
+    return int.from_bytes(gid[4:6], "little")
 
 
 def agent_node_id(index: int) -> NodeId:
@@ -86,6 +99,8 @@ class Foreign:
     allowed: NodeId
     duplicate: bool = False
     """The rightful node's name, on a second publisher."""
+    unstarted: bool = False
+    """The rightful node's name, on a new writer in a process the launcher did not start."""
 
     @property
     def unnamed(self) -> bool:
@@ -96,6 +111,10 @@ class Foreign:
         if self.unnamed:
             return (f"{self.topic}: foreign publisher of a DDS participant that announced no "
                     f"ROS node name (only {describe_node(self.allowed)} may publish there)")
+        if self.unstarted:
+            return (f"{self.topic}: a new publisher from a node named {self.name!r} in "
+                    f"namespace {self.namespace!r} in a process the launcher did not start "
+                    "(only a dead agent's new process may take its place)")
         if self.duplicate:
             return (f"{self.topic}: a second publisher from a node named {self.name!r} in "
                     f"namespace {self.namespace!r} (another run on this domain, or a node "
@@ -122,9 +141,6 @@ class PublisherPolicy:
     """The rightful publisher of every topic of a run with ``n_agents`` agents."""
 
     n_agents: int
-    respawn: bool = False
-    """Dead agent processes are restarted: while a dead one is still in the graph, its
-    successor is a second publisher of the same node on the agent's topics, and allowed."""
 
     def allowed(self, topic: str) -> NodeId | None:
         """The one node that may publish on ``topic``; None for a topic outside the run."""
@@ -140,11 +156,7 @@ class PublisherPolicy:
 
     def writers(self, topic: str) -> int:
         """How many publishers the rightful node has on ``topic``."""
-        if topic == MARKERS:
-            return 2
-        if self.respawn and self.allowed(topic) not in (WORLD, RECORDER, None):
-            return 2
-        return 1
+        return 2 if topic == MARKERS else 1
 
     def topics(self) -> tuple[str, ...]:
         """Every topic of the run."""

@@ -2,7 +2,9 @@
 
 Subscriptions are serialized (``raw=True``): the CDR bytes are written untouched, never decoded
 and re-encoded. The bag is finalised once the world has announced the end and the last messages
-are in (or on SIGINT/SIGTERM).
+are in, for at most :data:`_END_LIMIT_S` (or on SIGINT/SIGTERM). An end event is the world's
+only while the graph shows the world alone on /swarm/episode, or once the world's own record
+(``world_events_file``) holds it; every topic's publishers are checked again before closing.
 
 The recording subscriptions ("taps") are not handed to the executor: a timer takes whatever
 they hold every :data:`DRAIN_PERIOD_S` and writes it in order of reception, each message stamped
@@ -49,6 +51,7 @@ import sys
 import time
 from collections.abc import Iterator, Sequence
 from functools import partial
+from pathlib import Path
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -66,11 +69,17 @@ from swarm_nf_ros.bag.description import LOST_MESSAGES, RunDescription
 from swarm_nf_ros.bag.writer import BagSink, BagWriter, QosSpec
 from swarm_nf_ros.bag.writer_process import BagWriterProcess
 from swarm_nf_ros.ros import convert
-from swarm_nf_ros.ros.events import AgentMissing, EventError, RunAborted, RunFinished
+from swarm_nf_ros.ros.events import (
+    AgentMissing,
+    EventError,
+    EventFileReader,
+    RunAborted,
+    RunFinished,
+)
 from swarm_nf_ros.ros.guard import PublisherGuard
 from swarm_nf_ros.ros.params import RecorderSettings, read_recorder_settings
 from swarm_nf_ros.ros.recorder_progress import RecorderProgress
-from swarm_nf_ros.ros.policy import FOREIGN_PUBLISHERS_KEY, Foreign, PublisherPolicy
+from swarm_nf_ros.ros.policy import FOREIGN_PUBLISHERS_KEY, WORLD, Foreign, PublisherPolicy
 from swarm_nf_ros.errors import SwarmNfError, describe_os_error
 from swarm_nf_ros.ros.runtime import node_main
 from swarm_nf_ros.ros.topics import (
@@ -91,6 +100,9 @@ from swarm_nf_ros.ros.watchdog import WorldWatchdog
 __all__ = ["RecorderNode", "default_bag_name", "main", "system_topics"]
 
 _GRACE_S = 0.5
+_END_LIMIT_S = 5.0
+"""After the run's end, the longest the recorder waits for its last messages: a node that goes
+on publishing after the end does not keep the bag open."""
 RECORD_DEPTH = 5000
 DRAIN_PERIOD_S = 0.01
 
@@ -197,6 +209,11 @@ class RecorderNode(Node):
         self.done: Future = Future()
         self.error: str | None = None
         self._ended_at: float | None = None
+        self._end_heard = False
+        """An end event came while other nodes than the world published on /swarm/episode."""
+        self._record = (EventFileReader(Path(s.world_events_file)) if s.world_events_file
+                        else None)
+        self._record_ended = False
         self._last_message_at = time.monotonic()
         self.progress = RecorderProgress(n, s.step_period_ns, s.diagnostics_every)
         """What ``/recorder/progress`` reports (swarm_nf_ros.ros.recorder_progress)."""
@@ -327,7 +344,20 @@ class RecorderNode(Node):
         if isinstance(event, AgentMissing):
             self._watchdog.quiet_for(time.monotonic(), event.wait_s)
         if isinstance(event, (RunFinished, RunAborted)) and self._ended_at is None:
-            self._ended_at = time.monotonic()
+            self._end_heard = True
+            if self._world_ended():
+                self._ended_at = time.monotonic()
+
+    def _world_ended(self) -> bool:
+        """An end event is the world's while the graph shows the world as the only publisher
+        on /swarm/episode (messages carry no publisher identity), or once the world's own
+        record (``world_events_file``) holds one."""
+        if self.guard.publishers(EPISODE) == [WORLD]:
+            return True
+        if self._record is not None and not self._record_ended:
+            self._record_ended = any(isinstance(e, (RunFinished, RunAborted))
+                                     for _, _, e in self._record.read())
+        return self._record_ended
 
     def _on_foreign(self, foreign: Foreign) -> None:
         self.get_logger().warning(f"recording a topic with a foreign publisher: "
@@ -335,11 +365,17 @@ class RecorderNode(Node):
 
     def _check_end(self) -> None:
         self.guard.poll()
-        # Once nothing has come for a moment after the last event: the messages of the last
-        # steps may still be on their way, or waiting for a recorder that fell behind.
+        now = time.monotonic()
+        if self._ended_at is None and self._end_heard and self._world_ended():
+            self._ended_at = now
+        # Once nothing has come for a moment after the end: the messages of the last steps may
+        # still be on their way, or waiting for a recorder that fell behind. Every publisher
+        # is checked (and named) before the bag closes; a name the graph has not resolved yet
+        # is waited for (at most RESOLVE_S).
         if self._ended_at is None:
             return
-        if time.monotonic() - max(self._ended_at, self._last_message_at) > _GRACE_S:
+        if (now - max(self._ended_at, self._last_message_at) > _GRACE_S
+                or now - self._ended_at > _END_LIMIT_S) and self.guard.check_all(now):
             self.on_shutdown()
 
     def _watch_world(self) -> None:
@@ -369,6 +405,7 @@ class RecorderNode(Node):
                 self.error = (f"{sum(self.lost.values())} message(s) lost "
                               f"({', '.join(f'{t}: {n}' for t, n in self.lost.items())}); "
                               "the bag holds the rest")
+            self.guard.check_all(settle=True)  # a stop comes before the guard's next poll
             if self.guard.foreign:
                 self.writer.set_custom(FOREIGN_PUBLISHERS_KEY, json.dumps(list(self.guard.foreign)))
             try:

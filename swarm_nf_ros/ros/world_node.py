@@ -10,11 +10,13 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
 import time
 from collections.abc import Sequence
 from functools import partial
-from typing import Any
+from pathlib import Path
+from typing import IO, Any
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
@@ -26,10 +28,10 @@ from rclpy.parameter import Parameter
 from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 
-from swarm_nf_ros.errors import describe_os_error
+from swarm_nf_ros.errors import SwarmNfError, describe_os_error
 from swarm_nf_ros.ros import convert
-from swarm_nf_ros.ros.events import EpisodeRecord, EpisodeStarted
-from swarm_nf_ros.ros.guard import PublisherGuard, write_node_report
+from swarm_nf_ros.ros.events import EpisodeRecord, EpisodeStarted, Event, event_line
+from swarm_nf_ros.ros.guard import RESOLVE_S, PublisherGuard, write_node_report
 from swarm_nf_ros.ros.lockstep import (
     Done,
     Lockstep,
@@ -42,7 +44,8 @@ from swarm_nf_ros.ros.lockstep import (
 )
 from swarm_nf_ros.ros.markers import MarkerPublisher
 from swarm_nf_ros.ros.params import WorldSettings, read_world_settings
-from swarm_nf_ros.ros.policy import Foreign, PublisherPolicy
+from swarm_nf_ros.ros.policy import WORLD, Foreign, PublisherPolicy, agent_node_id, gid_pid
+from swarm_nf_ros.ros.respawn import read_started
 from swarm_nf_ros.ros.runtime import node_main
 from swarm_nf_ros.ros.topics import (
     ACTION_QOS,
@@ -58,6 +61,7 @@ from swarm_nf_ros.ros.topics import (
     action_topic,
     agent_name,
     agent_namespace,
+    diagnostics_topic,
     input_qos,
     reward_topic,
 )
@@ -110,9 +114,17 @@ class WorldNode(Node):
         ]
         self.markers = MarkerPublisher(self, sc, self.settings.marker_every)
         respawn = cfg.respawn and cfg.mode == "lockstep"
+        self._events: IO[str] | None = None
+        path = self.settings.events_file
+        if path:
+            try:
+                self._events = open(path, "w", buffering=1)
+            except OSError as exc:
+                raise SwarmNfError(f"parameter events_file: cannot write {path}: "
+                                   f"{describe_os_error(exc)}") from None
         # Every topic of the run is checked against the publisher policy: the world stops the
         # run. Its own inputs (the actions, the progress) are also checked per message.
-        policy = PublisherPolicy(self.n_agents, respawn=respawn)
+        policy = PublisherPolicy(self.n_agents)
         self.guard = PublisherGuard(
             self, policy, policy.topics(), allow=self.settings.guard.allow_foreign_publishers,
             on_foreign=self._on_foreign,
@@ -130,7 +142,13 @@ class WorldNode(Node):
             for i in range(self.n_agents)
         ]
         self._writers: list[set[bytes]] | None = None
-        """Under respawn: the action writers of each agent seen so far (new one: a new process)."""
+        """Under respawn: the action writers of each agent taken as its own so far."""
+        self._unknown_since: dict[int, float] = {}
+        """Under respawn: agents with an action writer not (yet) taken as theirs, and since when
+        (their actions are not taken meanwhile)."""
+        self._refused_writers: set[bytes] = set()
+        self._pid_in_gid = False
+        """The graph's GIDs carry the process id (:func:`gid_pid`), as this node's own does."""
         self._alive = [1] * self.n_agents
         """Under respawn: each agent's action writers that DDS reports alive."""
         self._back_at = [-math.inf] * self.n_agents
@@ -233,6 +251,8 @@ class WorldNode(Node):
             self._apply(lockstep.tick(now))
 
     def _on_action(self, index: int, msg: TwistStamped) -> None:
+        if index in self._unknown_since:
+            return  # a writer of this agent's topic that is not (yet) known to be its own
         self.guard.admit(action_topic(index), self._action_subs[index].get_publisher_count(),
                          partial(self._take_action, index, msg))
 
@@ -256,28 +276,63 @@ class WorldNode(Node):
     def _take_progress(self, msg: Clock) -> None:
         self._apply(self.lockstep.on_progress(time.monotonic(), convert.clock_from_msg(msg)))
 
-    def _action_writers(self, index: int) -> set[bytes]:
-        return {bytes(info.endpoint_gid)
-                for info in self.get_publishers_info_by_topic(action_topic(index))}
+    def _agent_writers(self, index: int, topic: str) -> set[bytes]:
+        """The GIDs of the writers on ``topic`` under agent ``index``'s node name."""
+        return {bytes(info.endpoint_gid) for info in self.get_publishers_info_by_topic(topic)
+                if (info.node_namespace, info.node_name) == agent_node_id(index)}
 
     def _check_writers(self) -> None:
-        """Under respawn: an action writer not seen before is a new process of that agent.
-        Those of the start are taken as they stand once the run is going."""
-        if self.lockstep.phase is Phase.WAITING:
+        """Under respawn: a new action writer of an agent is its next process only once the
+        launcher lists that process as started (``respawn_file``; it starts one only after the
+        dead one has left the graph) and, where GIDs carry process ids, it is in that process.
+        Any other stays unknown (its agent's actions are not taken) and is foreign after
+        RESOLVE_S. Those of the start are taken as they stand once the run is going."""
+        if self.lockstep.phase is Phase.WAITING or self.guard.stopped:
             return
-        writers = [self._action_writers(i) for i in range(self.n_agents)]
+        writers = [self._agent_writers(i, action_topic(i)) for i in range(self.n_agents)]
         if self._writers is None:
             self._writers = writers
+            own = [bytes(info.endpoint_gid) for info in self.get_publishers_info_by_topic(CLOCK)
+                   if (info.node_namespace, info.node_name) == WORLD]
+            self._pid_in_gid = any(gid_pid(g) == os.getpid() & 0xFFFF for g in own)
             return
         now = time.monotonic()
         for i, (known, seen) in enumerate(zip(self._writers, writers)):
-            if seen - known:
-                known |= seen
-                self._back_at[i] = now
-                self._apply(self.lockstep.on_agent_back(now, i))
+            new = seen - known - self._refused_writers
+            if new:
+                self._new_writers(i, new, now)
+            else:
+                self._unknown_since.pop(i, None)
             # No writer alive, and not the lease of a process just replaced running out.
             if self._alive[i] == 0 and now - self._back_at[i] > LIVELINESS_LEASE_S:
                 self._apply(self.lockstep.on_agent_lost(now, i))
+
+    def _new_writers(self, index: int, new: set[bytes], now: float) -> None:
+        process = self.lockstep.returns[index] + 1
+        path = self.settings.respawn_file
+        pid = read_started(Path(path)).get((self.names[index], process)) if path else None
+        if pid is not None and (not self._pid_in_gid
+                                or all(gid_pid(g) == pid & 0xFFFF for g in new)):
+            assert self._writers is not None
+            known = self._writers[index]
+            self.guard.retired |= known  # the dead process's, which the graph may still show
+            if self._pid_in_gid:  # its diagnostics writer too
+                dead = {gid_pid(g) for g in known}
+                self.guard.retired |= {
+                    g for g in self._agent_writers(index, diagnostics_topic(index))
+                    if gid_pid(g) in dead}
+            known |= new
+            self._unknown_since.pop(index, None)
+            self._back_at[index] = now
+            self._apply(self.lockstep.on_agent_back(now, index))
+            return
+        since = self._unknown_since.setdefault(index, now)
+        if now - since >= RESOLVE_S:
+            self._refused_writers |= new
+            self._unknown_since.pop(index, None)
+            namespace, name = agent_node_id(index)
+            self.guard.report(Foreign(action_topic(index), namespace, name,
+                                      agent_node_id(index), unstarted=True))
 
     def _on_liveliness(self, index: int, info: Any) -> None:
         """The agent's action writers alive: none means its process is gone."""
@@ -286,7 +341,11 @@ class WorldNode(Node):
             self._check_writers()
         elif info.alive_count_change > 0:
             self._check_writers()  # a new process (its writer is in the graph once matched)
-            self._apply(self.lockstep.on_agent_alive(time.monotonic(), index))
+            # Alive again after all (it was only stalled): only its own writer, still there.
+            if self._writers is not None and index not in self._unknown_since and (
+                    self._writers[index] - self.guard.retired
+                    & self._agent_writers(index, action_topic(index))):
+                self._apply(self.lockstep.on_agent_alive(time.monotonic(), index))
 
     def _realtime_step(self) -> None:
         self._apply(self.lockstep.realtime_step(time.monotonic()))
@@ -304,6 +363,7 @@ class WorldNode(Node):
                 self._clock_pub.publish(convert.clock_msg(out.ns))  # no agent waits for it
                 self.markers.on_state(out.ns, out.positions)  # nor for these
             elif type(out) is SendEvent:
+                self._record(out.ns, out.event)
                 self.markers.on_event(out.ns, out.event)
                 self._event_pub.publish(convert.event_msg(out.ns, out.event))
                 started = started or type(out.event) is EpisodeStarted
@@ -314,6 +374,23 @@ class WorldNode(Node):
                 self.done.set_result(out.error)
         if started:
             self.guard.check_all()  # at every episode
+
+    def _record(self, ns: int, event: Event) -> None:
+        """The run's record (``events_file``), written before the event is sent."""
+        if self._events is None:
+            return
+        try:
+            self._events.write(event_line(event, ns, time.monotonic()))
+        except OSError as exc:
+            self.get_logger().error(f"cannot write {self.settings.events_file}: "
+                                    f"{describe_os_error(exc)}; the run's record stops here")
+            self._events = None
+
+    def destroy_node(self) -> None:
+        if self._events is not None:
+            self._events.close()
+            self._events = None
+        super().destroy_node()
 
     def _log(self, level: str, text: str, throttle_s: float) -> None:
         logger = self.get_logger()

@@ -6,6 +6,7 @@ import threading
 import time
 
 import numpy as np
+import pytest
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseArray, TwistStamped, Vector3Stamped
@@ -15,10 +16,11 @@ from rosgraph_msgs.msg import Clock
 
 from swarm_nf_ros.cli import main
 from swarm_nf_ros.ros import convert
-from swarm_nf_ros.ros.events import RunFinished
+from swarm_nf_ros.ros.events import RunAborted, RunFinished
 from swarm_nf_ros.ros.runtime import make_executor
 from swarm_nf_ros.ros.testing import poll_until
 from swarm_nf_ros.ros.topics import (
+    ACTION_QOS,
     CLOCK,
     EPISODE,
     EVENT_QOS,
@@ -65,11 +67,11 @@ class Rogue(_Intruder):
     """It reads /clock and answers every step with a valid move on ``topic`` (the hijack of
     issue 18)."""
 
-    def __init__(self, domain_id, topic, name="rogue", namespace="/"):
+    def __init__(self, domain_id, topic, name="rogue", namespace="/", qos=STEP_QOS):
         super().__init__(domain_id, name, namespace)
         self.sent = []
         self.created_at = time.monotonic()
-        self._pub = self.node.create_publisher(TwistStamped, topic, STEP_QOS)
+        self._pub = self.node.create_publisher(TwistStamped, topic, qos)
         self.node.create_subscription(Clock, CLOCK, self._on_clock, STEP_QOS)
         self._start()
 
@@ -262,3 +264,100 @@ def test_forged_poses_rewards_floods_and_a_fake_finished_change_nothing_and_are_
     assert refused[POSES] > 4 * 200 and refused[reward_topic(0)] > 2 * 200, refused
     assert refused[EPISODE] >= 2, refused
     assert any("node 'forger'" in line for line in foreign), foreign
+
+
+def test_under_respawn_a_second_agent_0_beside_the_real_one_stops_the_run_before_its_move_is_used(
+    swarm_system, domain_id
+):
+    """Respawn does not allow two writers of an agent: an impostor that takes agent 0's name
+    beside the live agent is refused as without respawn (issue 33)."""
+    with swarm_system("paper-b-swarm", episodes=200, seed=1, domain_id=domain_id,
+                      overrides=["world.max_steps=400"],
+                      world_params={"respawn": True}) as system:
+        world = system.world
+        taken, sent = _spy_actions(system)
+        system.wait_until(lambda: world.lockstep.t >= 30, 30, "30 steps")
+        rogue = Rogue(domain_id, action_topic(0), name="agent_0", namespace="/agent_0",
+                      qos=ACTION_QOS)  # the agents' QoS under respawn: its moves reach the world
+        try:
+            result = system.wait_finished(timeout_s=10)
+        finally:
+            rogue.close()
+    assert result.error is not None
+    assert result.error.startswith(
+        "/agent_0/action: a second publisher from a node named 'agent_0' in namespace "
+        "'/agent_0'"), result.error
+    assert taken == sent[:len(taken)] and len(taken) >= 30
+
+
+class EventForger(_Intruder):
+    """On /swarm/episode: ``aborted`` events every 50 ms (``kind="aborted"``), or ``finished``
+    ones (``kind="finished"``) and, with ``replay``, each event it hears again 5 times (its own
+    among them, up to 3000)."""
+
+    def __init__(self, domain_id, kind, episodes, replay=False):
+        super().__init__(domain_id, "forger")
+        self.kind, self.episodes, self.replay, self.sent = kind, episodes, replay, 0
+        self._pub = self.node.create_publisher(DiagnosticArray, EPISODE, EVENT_QOS)
+        if replay:
+            self.node.create_subscription(DiagnosticArray, EPISODE, self._on_event, EVENT_QOS)
+        self.node.create_timer(0.05, self._forge)
+        self._start()
+
+    def _forge(self):
+        event = (RunAborted(error="forged", episode=1) if self.kind == "aborted"
+                 else RunFinished(episodes=self.episodes, steps=1))
+        self._pub.publish(convert.event_msg(0, event))
+        self.sent += 1
+
+    def _on_event(self, msg):
+        for _ in range(5):
+            if self.sent < 3000:
+                self._pub.publish(msg)
+                self.sent += 1
+
+
+def _foreign_in_bag(bag):
+    import yaml
+
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    return json.loads(meta["custom_data"].get("swarm_nf.foreign_publishers", "[]"))
+
+
+@pytest.mark.parametrize("intruder", ["rogue moves", "forged aborted events"])
+def test_the_bag_names_an_intruder_however_fast_the_run_stops(
+    intruder, swarm_system, domain_id, tmp_path, monkeypatch
+):
+    """The world stops the run within a second of the intruder's coming; the recorder checks
+    every topic's publishers before it closes the bag, so the bag names it even with the
+    recorder's once-a-second check switched off here. Forged ``aborted`` events do not end the
+    recording: the world's own record does (its events file)."""
+    record = str(tmp_path / "world.events.jsonl")
+    with swarm_system("paper-b-swarm", episodes=200, seed=1, domain_id=domain_id,
+                      overrides=["world.max_steps=400"], bag_root=tmp_path, bag_name="b",
+                      world_params={"events_file": record},
+                      recorder_params={"world_events_file": record}) as system:
+        world = system.world
+        assert system.run.recorder is not None
+        monkeypatch.setattr(system.run.recorder.guard, "poll", lambda: None)
+        system.wait_until(lambda: world.lockstep.t >= 30, 60, "30 steps")
+        stopped_at = world.lockstep.t
+        intruder_node = (Rogue(domain_id, action_topic(0)) if intruder == "rogue moves"
+                         else EventForger(domain_id, "aborted", 200))
+        try:
+            result = system.wait_finished(timeout_s=30)
+            steps = world.lockstep.t
+        finally:
+            intruder_node.close()
+    name = "rogue" if intruder == "rogue moves" else "forger"
+    topic = action_topic(0) if intruder == "rogue moves" else EPISODE
+    assert result.error is not None and result.error.startswith(
+        f"{topic}: foreign publisher: node {name!r} in namespace '/'"), result.error
+    assert steps - stopped_at < 400  # it stopped within the episode
+    assert _foreign_in_bag(tmp_path / "b") == [
+        f"{topic}: foreign publisher: node {name!r} in namespace '/' (only "
+        f"{'/agent_0/agent_0' if topic != EPISODE else '/world'} may publish there)"]
+    from swarm_nf_ros.bag.commands import episodes
+
+    rows, damage = episodes(tmp_path / "b")  # the recording went on until the world stopped
+    assert not damage and [r.steps for r in rows] == [e.steps for e in result.episodes]

@@ -31,7 +31,7 @@ from swarm_nf_ros.ros.events import (
     RunAborted,
     RunFinished,
 )
-from swarm_nf_ros.ros.runtime import make_executor, remove_stale_shm, spin_until
+from swarm_nf_ros.ros.runtime import make_executor, spin_until
 from swarm_nf_ros.ros.convert import stamp_ns
 from swarm_nf_ros.ros.topics import (
     CLOCK,
@@ -100,16 +100,16 @@ def test_ros_runs_equal_the_headless_runner(
     headless = json.loads((tmp_path / "train" / "results.json").read_text())["runs"][0]
 
     monkeypatch.setenv("ROS_DOMAIN_ID", str(domain_id))
-    remove_stale_shm(min_age_s=0.0)  # what earlier processes left is not this run's to clean
     for mode, flags in (("processes", []), ("in-process", ["--in-process"])):
         out = tmp_path / mode
-        assert main(["run", *common, "--out", str(out), "--quiet", *flags,
-                     "--bag-root", str(tmp_path / "bags"), "--bag-name", mode]) == 0, mode
+        with _SharedMemoryOfChildren() as shm:
+            assert main(["run", *common, "--out", str(out), "--quiet", *flags,
+                         "--bag-root", str(tmp_path / "bags"), "--bag-name", mode]) == 0, mode
         record = json.loads((out / "run.json").read_text())
         assert [e["steps"] for e in record["episodes"]] == headless["episode_steps"], mode
         _assert_every_step_recorded(tmp_path / "bags" / mode)
         if mode == "processes":  # the children ended with os._exit; their segments are gone
-            assert remove_stale_shm(min_age_s=0.0) == 0
+            assert shm.mapped and not shm.left(), (len(shm.mapped), shm.left())
             log = (out / "logs" / "recorder.log").read_text()
             busy = "the CPU is busy" in capsys.readouterr().out  # then at normal priority
             assert busy or "recording in the background (SCHED_IDLE" in log, log[-2000:]
@@ -176,10 +176,65 @@ def _assert_every_step_recorded(bag: Path) -> None:
     assert {ns for t, ns in first.items() if "diagnostics" in t} <= {0, 100_000_000}, first
 
 
+class _SharedMemoryOfChildren:
+    """The Fast DDS shared-memory files (/dev/shm/fastrtps_*) that this process's children
+    map, sampled while they run: this run's, and no other process's on the machine."""
+
+    def __init__(self) -> None:
+        import threading
+
+        self.mapped: set[Path] = set()
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._sample, daemon=True)
+
+    def __enter__(self) -> "_SharedMemoryOfChildren":
+        self._thread.start()
+        return self
+
+    def __exit__(self, *_exc: object) -> None:
+        self._stop.set()
+        self._thread.join(5)
+
+    def _sample(self) -> None:
+        while not self._stop.wait(0.05):
+            for pid in _children(os.getpid()):
+                try:
+                    maps = Path(f"/proc/{pid}/maps").read_text()
+                except OSError:
+                    continue  # it just ended
+                self.mapped |= {Path(line.split()[-1]) for line in maps.splitlines()
+                                if "/dev/shm/fastrtps_" in line}
+
+    def left(self) -> list[Path]:
+        """Those still on disk whose owner is gone (nobody holds their lock file)."""
+        import fcntl
+
+        left = []
+        for path in sorted(self.mapped):
+            if not path.exists():
+                continue
+            try:
+                fd = os.open(f"{path}_el", os.O_RDWR)
+            except OSError:
+                left.append(path)  # a segment without its lock file
+                continue
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                left.append(path)
+            except OSError:
+                pass  # held: a live process (another of this machine's) uses it
+            finally:
+                os.close(fd)
+        return left
+
+
 def _children(pid: int) -> list[int]:
     out = []
     for task in Path(f"/proc/{pid}/task").iterdir():
-        out += [int(c) for c in (task / "children").read_text().split()]
+        try:
+            out += [int(c) for c in (task / "children").read_text().split()]
+        except FileNotFoundError:
+            continue  # a thread that just ended
     return out
 
 
@@ -308,6 +363,52 @@ def test_ctrl_c_stops_every_child_and_keeps_the_data(domain_id, tmp_path):
         assert (out / "learners" / f"agent_{i}.npz").is_file()
 
 
+@pytest.mark.parametrize(("flags", "error"), [
+    (["--bag-name", "../x"], "--bag-name: must be one folder name inside --bag-root (no '/', "
+                             "not '.' or '..'), got '../x'"),
+    (["--bag-name", "a/b"], "--bag-name: must be one folder name inside --bag-root (no '/', "
+                            "not '.' or '..'), got 'a/b'"),
+    (["--bag-name", ".."], "--bag-name: must be one folder name inside --bag-root (no '/', "
+                           "not '.' or '..'), got '..'"),
+    (["--set", "world.width=1000000000", "--set", "world.height=1000000000"],
+     "world.width: must be an integer in 2..1000, got 1000000000"),
+    (["--set", "world.height=1001"], "world.height: must be an integer in 2..1000, got 1001"),
+    (["--set", "world.starts=[" + ",".join(f"[{1 + i % 30},{1 + i // 30}]" for i in range(1001))
+      + "]"], "world.starts: 1001 agents; a scenario has at most 1000"),
+    (["--action-timeout", "nan"], "--action-timeout: must be a number > 0, got nan"),
+    (["--action-timeout", "-1"], "--action-timeout: must be a number > 0, got -1.0"),
+    (["--recorder-window", "200"], "--recorder-window: must be 0..99 (below the writers' "
+                                   "history of 100 steps), got 200"),
+])
+def test_run_refuses_input_out_of_bounds_before_any_node_starts(
+    flags, error, tmp_path, capsys, monkeypatch
+):
+    monkeypatch.chdir(tmp_path)
+    assert main(["run", "--scenario", "paper-a", "--episodes", "1", "--quiet", "--bag-root",
+                 str(tmp_path / "bags"), "--out", str(tmp_path / "out"), *flags]) == 2
+    assert capsys.readouterr().err.strip().splitlines() == [f"ERROR: {error}"]
+    assert list(tmp_path.iterdir()) == []  # no output folder, no bag: nothing started
+
+
+def test_the_children_import_the_installed_package_whatever_the_current_folder(
+    domain_id, tmp_path, monkeypatch
+):
+    """Started from a checkout that is not built (here: a package that cannot be imported at
+    all), every node imports the installed package, not the one in the current folder."""
+    shadow = tmp_path / "checkout" / "swarm_nf_ros"
+    shadow.mkdir(parents=True)
+    (shadow / "__init__.py").write_text('raise ImportError("the checkout in the current folder")\n')
+    monkeypatch.chdir(shadow.parent)
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain_id))
+    out = tmp_path / "out"
+    assert main(["run", "--scenario", "paper-a", "--episodes", "2", "--set",
+                 "world.max_steps=50", "--quiet", "--no-eval", "--bag-root", str(tmp_path),
+                 "--bag-name", "b", "--out", str(out)]) == 0
+    record = json.loads((out / "run.json").read_text())
+    assert record["exit"] == {"recorder": 0, "world": 0, "agent_0": 0}
+    assert len(record["episodes"]) == 2
+
+
 def test_run_with_bad_input_is_one_line(capsys, monkeypatch, tmp_path):
     assert main(["run", "--scenario", "nope"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
@@ -413,3 +514,69 @@ def test_a_stalled_recorder_holds_the_world_and_nothing_is_lost(domain_id, tmp_p
     assert last_step <= recorded + window + 1, (last_step, recorded, during)
     assert launcher.returncode == 0, stderr[-4000:]
     _assert_every_step_recorded(tmp_path / "bags" / "held")
+
+
+def test_replayed_and_forged_events_leave_run_json_as_an_unattacked_run(
+    domain_id, tmp_path, monkeypatch
+):
+    """run.json is the world's own record (its events file), not what arrives on
+    /swarm/episode: a node that replays every event there five times and forges ``finished``
+    ones, tolerated (``--allow-foreign-publishers``), leaves the episodes and the end of an
+    unattacked run with the same seed; the recorder still ends by itself."""
+    from tests.ros.test_guard import EventForger, _wait_until_seen
+
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain_id))
+    common = ["run", "--scenario", "paper-b-swarm", "--episodes", "4", "--seed", "3", "--set",
+              "world.max_steps=150", "--quiet", "--no-eval", "--in-process"]
+    assert main([*common, "--no-record", "--out", str(tmp_path / "plain")]) == 0
+    forger = EventForger(domain_id, "finished", 4, replay=True)
+    try:
+        _wait_until_seen(domain_id, "forger")
+        code = main([*common, "--allow-foreign-publishers", "--bag-root", str(tmp_path),
+                     "--bag-name", "b", "--out", str(tmp_path / "attacked")])
+    finally:
+        forger.close()
+    plain = json.loads((tmp_path / "plain" / "run.json").read_text())
+    attacked = json.loads((tmp_path / "attacked" / "run.json").read_text())
+    assert code == 0, attacked
+    assert forger.sent > 100, forger.sent
+    assert attacked["episodes"] == plain["episodes"] and len(plain["episodes"]) == 4
+    assert (attacked["end"], attacked["error"]) == (plain["end"], plain["error"]) == (
+        "finished", None)
+    assert attacked["exit"] == {"world": 0, "agent_0": 0, "agent_1": 0, "recorder": 0}
+    assert "/swarm/episode: foreign publisher: node 'forger' in namespace '/' (only /world " \
+           "may publish there)" in attacked["foreign_publishers"]
+
+
+def test_forged_finished_events_after_the_world_aborted_leave_run_json_aborted(
+    domain_id, tmp_path
+):
+    """A node that forges ``finished`` events mid-run, and goes on after the end: the world
+    stops the run naming it; run.json says what the world says (aborted, its error, the
+    episodes it ran); the recorder closes its bag by itself (exit 0) and names the forger."""
+    from tests.ros.test_guard import EventForger
+    from swarm_nf_ros.scenarios import resolve
+    from swarm_nf_ros.train import make_run, run_episode
+
+    launcher, out = _launch_recorded(domain_id, tmp_path, 200, "forged", "--no-eval")
+    with _watching(domain_id, launcher) as watch:
+        assert spin_until(watch.executor, lambda: watch.kinds.count("end") >= 1, 90)
+        forger = EventForger(domain_id, "finished", 200)
+        try:
+            _, stderr = launcher.communicate(timeout=120)
+        finally:
+            forger.close()
+    record = json.loads((out / "run.json").read_text())
+    assert launcher.returncode == 1, stderr[-3000:]
+    assert "recorder failed" not in stderr, stderr[-3000:]
+    why = ("/swarm/episode: foreign publisher: node 'forger' in namespace '/' (only /world may "
+           "publish there)")
+    assert record["end"] == "aborted" and record["error"].startswith(why), record
+    assert record["exit"]["recorder"] == 0 and record["exit"]["world"] == 1, record["exit"]
+    s = resolve("paper-b-individual", None, ["world.max_steps=400"])
+    env, learners = make_run(s, s.experiment.seed)
+    steps = [e["steps"] for e in record["episodes"]]
+    assert steps == [run_episode(env, learners).steps for _ in steps] and len(steps) >= 1
+    meta = yaml.safe_load((tmp_path / "bags" / "forged" / "metadata.yaml").read_text())
+    custom = meta["rosbag2_bagfile_information"]["custom_data"]
+    assert why in json.loads(custom["swarm_nf.foreign_publishers"])

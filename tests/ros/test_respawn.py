@@ -15,7 +15,7 @@ from swarm_nf_ros.core.actor_critic import FuzzyActorCritic
 from swarm_nf_ros.ros.events import AgentBack, AgentMissing, decode_event, encode_event
 from swarm_nf_ros.ros.lockstep import Phase, SendState
 from swarm_nf_ros.ros.rejoin import learner_digest
-from swarm_nf_ros.ros.respawn import Respawner
+from swarm_nf_ros.ros.respawn import Respawner, read_started
 from swarm_nf_ros.ros.runtime import spin_until
 from tests.ros.test_launch import _child, _launch_recorded, _watching
 from tests.ros.test_lockstep import MOVE, PERIOD, _events, _started
@@ -92,30 +92,43 @@ def _back(ns, acting=True, returns=1, agent=1):
 
 # --- the launcher's part ----------------------------------------------------------------------
 
-class _Dead:
-    def __init__(self, code):
+class _Proc:
+    def __init__(self, code, pid=0):
         self.returncode = code
+        self.pid = pid
 
     def poll(self):
         return self.returncode
 
 
-def test_the_respawner_copies_the_checkpoint_and_restarts_at_most_k_times(tmp_path):
+def test_the_respawner_waits_for_the_dead_process_to_leave_the_graph_and_restarts_at_most_k_times(
+    tmp_path
+):
     from swarm_nf_ros.config import LearnerConfig
 
     learner = FuzzyActorCritic(LearnerConfig(), 2, np.random.default_rng(0))
     learner.save(tmp_path / "agent_1.npz")
-    started = []
+    started, listed = [], tmp_path / "respawned.jsonl"
     respawner = Respawner(1, tmp_path, lambda name, extra: started.append((name, extra))
-                          or _Dead(-9), t0=0.0)
-    procs = {"world": _Dead(None), "agent_0": _Dead(None), "agent_1": _Dead(-9)}
-    respawner.check(procs, now=2.5)
+                          or _Proc(None, pid=4321), t0=0.0, started_file=listed)
+    dead = _Proc(-9)
+    procs = {"world": _Proc(None), "agent_0": _Proc(None), "agent_1": dead}
+    in_graph = {"agent_1": True}
+    respawner.check(procs, now=2.5, gone=lambda name: not in_graph[name])
+    respawner.check(procs, now=5.0, gone=lambda name: not in_graph[name])
+    # Its writers are still in the graph: nothing is started, nothing listed for the world.
+    assert started == [] and procs["agent_1"] is dead and read_started(listed) == {}
+    in_graph["agent_1"] = False
+    respawner.check(procs, now=9.0, gone=lambda name: not in_graph[name])
     copy = tmp_path / "agent_1.resume-1.npz"
     assert started == [("agent_1", ["-p", "rejoin:=1", "-p", f"resume_from:={copy}"])]
-    respawner.check(procs, now=3.0)  # dead again: the limit is reached
+    assert read_started(listed) == {("agent_1", 1): 4321}
+    procs["agent_1"] = _Proc(-9)
+    respawner.check(procs, now=10.0, gone=lambda name: True)  # dead again: the limit is reached
     assert len(started) == 1
     (restart,) = respawner.restarts
-    assert (restart.agent, restart.process, restart.died_s, restart.exit) == ("agent_1", 1, 2.5, -9)
+    assert (restart.agent, restart.process, restart.exit) == ("agent_1", 1, -9)
+    assert (restart.died_s, restart.started_s) == (2.5, 9.0)
     assert restart.resumed_from == str(copy)
     assert restart.learner_sha256 == learner_digest(learner.state_arrays())
     respawner.on_back([_back(4 * PERIOD)])
@@ -188,3 +201,65 @@ def test_respawn_takes_a_count_of_agent_processes(capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert err == ["ERROR: --respawn restarts agent processes: not with --in-process",
                    "ERROR: --respawn: must be >= 0, got -1"]
+
+
+def test_an_impostor_beside_a_live_agent_under_respawn_stops_the_run_naming_it(
+    domain_id, tmp_path
+):
+    """``--respawn`` allows no second writer: a node named agent_0 in /agent_0 that answers
+    every step beside the real agent is refused as without respawn."""
+    from tests.ros.test_guard import Rogue
+    from swarm_nf_ros.ros.topics import ACTION_QOS, action_topic
+
+    launcher, out = _launch_recorded(domain_id, tmp_path, 200, "impostor", "--respawn", "1",
+                                     "--no-eval")
+    with _watching(domain_id, launcher) as watch:
+        assert spin_until(watch.executor, lambda: watch.kinds.count("end") >= 1, 90)
+        rogue = Rogue(domain_id, action_topic(0), name="agent_0", namespace="/agent_0",
+                      qos=ACTION_QOS)  # the agents' QoS: its moves reach the world
+        try:
+            _, stderr = launcher.communicate(timeout=120)
+        finally:
+            rogue.close()
+    why = ("/agent_0/action: a second publisher from a node named 'agent_0' in namespace "
+           "'/agent_0' (another run on this domain, or a node impersonating it)")
+    assert launcher.returncode == 1 and f"ERROR: world: {why}; stopped" in stderr, stderr[-3000:]
+    record = json.loads((out / "run.json").read_text())
+    assert record["end"] == "aborted" and why in record["foreign_publishers"], record
+    assert record["restarts"] == []
+
+
+def test_a_node_in_a_dead_agents_place_is_not_taken_for_its_new_process(domain_id, tmp_path):
+    """agent_1 is SIGKILLed; once its process has left the graph, a node of its name appears at
+    once, as the launcher starts agent_1's new process: the world does not take it for that
+    process (not the pid the launcher started), takes not one step with it, and stops the run
+    naming it."""
+    from tests.ros.test_guard import Rogue
+    from swarm_nf_ros.ros.topics import ACTION_QOS, action_topic
+
+    launcher, out = _launch_recorded(domain_id, tmp_path, 200, "replaced", "--respawn", "1",
+                                     "--no-eval")
+    with _watching(domain_id, launcher) as watch:
+        assert spin_until(watch.executor, lambda: watch.kinds.count("end") >= 1, 90)
+        os.kill(_child(launcher.pid, "--index\x001"), signal.SIGKILL)
+        node = watch.executor.get_nodes()[0]
+
+        def left() -> bool:
+            return not [i for i in node.get_publishers_info_by_topic(action_topic(1))
+                        if i.node_name == "agent_1"]
+
+        assert spin_until(watch.executor, left, 60), "agent_1's writer still in the graph"
+        ticks = watch.ticks
+        rogue = Rogue(domain_id, action_topic(1), name="agent_1", namespace="/agent_1",
+                      qos=ACTION_QOS)
+        try:
+            _, stderr = launcher.communicate(timeout=120)
+        finally:
+            rogue.close()
+        assert watch.ticks == ticks  # the world held from the death to the end
+    record = json.loads((out / "run.json").read_text())
+    assert launcher.returncode == 1, stderr[-3000:]
+    assert record["end"] == "aborted" and record["error"].startswith("/agent_1/action: a "), record
+    assert "node named 'agent_1' in namespace '/agent_1'" in record["error"]
+    (restart,) = record["restarts"]
+    assert restart["episode"] is None  # no new process of agent_1 came back
