@@ -109,7 +109,7 @@ def test_ros_runs_equal_the_headless_runner(
         assert [e["steps"] for e in record["episodes"]] == headless["episode_steps"], mode
         _assert_every_step_recorded(tmp_path / "bags" / mode)
         if mode == "processes":  # the children ended with os._exit; their segments are gone
-            assert shm.mapped and not shm.left(), (len(shm.mapped), shm.left())
+            assert shm.owned and not shm.left(), (sorted(shm.owned), shm.left())
             log = (out / "logs" / "recorder.log").read_text()
             busy = "the CPU is busy" in capsys.readouterr().out  # then at normal priority
             assert busy or "recording in the background (SCHED_IDLE" in log, log[-2000:]
@@ -177,13 +177,14 @@ def _assert_every_step_recorded(bag: Path) -> None:
 
 
 class _SharedMemoryOfChildren:
-    """The Fast DDS shared-memory files (/dev/shm/fastrtps_*) that this process's children
-    map, sampled while they run: this run's, and no other process's on the machine."""
+    """The Fast DDS shared-memory files (/dev/shm/fastrtps_*) this process's children own, found
+    while they run: each owner holds an flock on the file's ``_el`` lock file (/proc/locks).
+    This run's, and no other process's on the machine (ports of 7000 and up are shared)."""
 
     def __init__(self) -> None:
         import threading
 
-        self.mapped: set[Path] = set()
+        self.owned: set[Path] = set()
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._sample, daemon=True)
 
@@ -197,32 +198,36 @@ class _SharedMemoryOfChildren:
 
     def _sample(self) -> None:
         while not self._stop.wait(0.05):
-            for pid in _children(os.getpid()):
+            children = {str(pid) for pid in _children(os.getpid())}
+            locked = set()
+            for line in Path("/proc/locks").read_text().splitlines():
+                fields = line.split()
+                if len(fields) > 5 and fields[4] in children:
+                    locked.add(int(fields[5].rsplit(":", 1)[1]))
+            for lock in Path("/dev/shm").glob("fastrtps_*_el"):
                 try:
-                    maps = Path(f"/proc/{pid}/maps").read_text()
-                except OSError:
-                    continue  # it just ended
-                self.mapped |= {Path(line.split()[-1]) for line in maps.splitlines()
-                                if "/dev/shm/fastrtps_" in line}
+                    if lock.stat().st_ino in locked:
+                        self.owned.add(lock.with_name(lock.name.removesuffix("_el")))
+                except FileNotFoundError:
+                    continue
 
     def left(self) -> list[Path]:
         """Those still on disk whose owner is gone (nobody holds their lock file)."""
         import fcntl
 
         left = []
-        for path in sorted(self.mapped):
-            if not path.exists():
-                continue
+        for path in sorted(self.owned):
             try:
                 fd = os.open(f"{path}_el", os.O_RDWR)
-            except OSError:
-                left.append(path)  # a segment without its lock file
+            except FileNotFoundError:
+                if path.exists():
+                    left.append(path)  # a segment without its lock file
                 continue
             try:
                 fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
                 left.append(path)
             except OSError:
-                pass  # held: a live process (another of this machine's) uses it
+                pass  # held: another process has taken it since
             finally:
                 os.close(fd)
         return left
