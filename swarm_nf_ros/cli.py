@@ -43,6 +43,15 @@ def _add_scenario_args(p: argparse.ArgumentParser) -> None:
     )
 
 
+def _add_scenario_source_args(p: argparse.ArgumentParser) -> None:
+    """--scenario or --config, and --set: a scenario without a run's --episodes and --seed."""
+    src = p.add_mutually_exclusive_group()
+    src.add_argument("--scenario", metavar="NAME", help="a preset (see `swarm-nf scenarios`)")
+    src.add_argument("--config", metavar="FILE.yaml", help="a scenario file")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override one field (repeatable)")
+
+
 def _scenario(args: argparse.Namespace, **experiment: Any) -> ScenarioConfig:
     """The scenario the arguments name: --scenario or --config, --set, --episodes, --seed."""
     return resolve(
@@ -162,6 +171,7 @@ def _check_initial_learners(scenario: ScenarioConfig) -> None:
 def cmd_run(args: argparse.Namespace) -> int:
     from swarm_nf_ros.ros.launch import (
         LaunchOptions,
+        check_bag_name,
         check_capacity,
         launch,
         memory_available_mib,
@@ -173,18 +183,14 @@ def cmd_run(args: argparse.Namespace) -> int:
     scenario = _scenario(args)
     check_capacity(scenario.world.n_agents, args.in_process, memory_available_mib())
     _check_initial_learners(scenario)
+    world_params = _world_params(args)
+    if args.bag_name is not None and not args.no_record:
+        check_bag_name(args.bag_name)
     stamp = time.strftime("%Y%m%d-%H%M%S")
     out = Path(args.out) if args.out else Path("out") / f"run-{scenario.name}-{stamp}"
     if (out / "run.json").exists():
         raise SwarmNfError(f"{out / 'run.json'} exists already, not overwriting")
     _writable_dir(out)
-    world_params: dict[str, Any] = {}
-    if args.mode:
-        world_params["mode"] = args.mode
-    if args.action_timeout is not None:
-        world_params["action_timeout"] = args.action_timeout
-    if args.recorder_window is not None:
-        world_params["recorder_window"] = args.recorder_window
     opts = LaunchOptions(
         scenario=scenario,
         scenario_name=None if args.config else (args.scenario or "paper-b-swarm"),
@@ -209,6 +215,21 @@ def cmd_run(args: argparse.Namespace) -> int:
     if code == 0 and not args.no_eval:
         _evaluate_run(scenario, out)
     return code
+
+
+def _world_params(args: argparse.Namespace) -> dict[str, Any]:
+    """``--mode``, ``--action-timeout`` and ``--recorder-window``, checked as the world checks
+    them (its LockstepConfig) before any node starts; an error names the flag."""
+    from swarm_nf_ros.ros.lockstep import LockstepConfig
+
+    flags = {"mode": args.mode, "action_timeout": args.action_timeout,
+             "recorder_window": args.recorder_window}
+    params = {k: v for k, v in flags.items() if v is not None}
+    try:
+        LockstepConfig(**params)
+    except ConfigError as exc:  # "action_timeout: must be ..."
+        raise ConfigError(f"--{exc}".replace("_", "-", 1)) from None
+    return params
 
 
 def _agent_params(args: argparse.Namespace) -> dict[str, Any]:
@@ -256,31 +277,43 @@ def _evaluate_run(scenario: ScenarioConfig, out: Path) -> None:
           f"(shortest {shortest}), in-band fraction {band}; wrote {png}")
 
 
+def _out(text: str) -> bool:
+    """Print ``text``; False if the reader has gone (``| head``): not an error, so the command
+    ends quietly, as Unix tools do."""
+    try:
+        print(text, flush=True)
+    except BrokenPipeError:
+        # What is still buffered would fail again at exit: send it nowhere.
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return False
+    return True
+
+
 def cmd_bag(args: argparse.Namespace) -> int:
-    """Bag inspection; bad input (not a bag, empty, truncated, another profile, no metadata)
-    prints what is readable, then one ERROR line, and returns 2."""
+    """Bag inspection. What reads is printed; then whatever was wrong (damage, messages that do
+    not decode, no metadata) is one ERROR line and exit 2 (docs/bags.md, damaged bags)."""
     from swarm_nf_ros.bag import commands
 
     path = Path(args.path)
     damage: list[str] = []
     if args.bag_command == "info":
         text, damage = commands.info(path)
-        print(text)
+        _out(text)
     elif args.bag_command == "episodes":
         rows, damage = commands.episodes(path)
-        print(commands.episodes_text(rows, "json" if args.json else "csv" if args.csv else "text"))
+        _out(commands.episodes_text(rows, "json" if args.json else "csv" if args.csv else "text"))
     elif args.bag_command == "export":
         text, damage = commands.export(path, args.topic, "json" if args.json else "csv")
         if text:
-            print(text)
+            _out(text)
     elif args.bag_command == "plot":
         from swarm_nf_ros.bag.plot import plot_bag
 
         written, damage = plot_bag(path, Path(args.out or "."), args.episodes)
-        for p in written:
-            print(f"wrote {p}")
+        if written:
+            _out("\n".join(f"wrote {p}" for p in written))
     elif args.bag_command == "recover":
-        print(commands.recover_command(path, Path(args.out)))
+        _out(commands.recover_command(path, Path(args.out)))
     if damage:
         return _error("; ".join(damage))
     return 0
@@ -373,6 +406,19 @@ def cmd_arena(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_layout(args: argparse.Namespace) -> int:
+    from swarm_nf_ros.foxglove_layout import layout_json, write_layout
+
+    scenario = resolve(args.scenario, args.config, args.set)
+    if args.out is None:
+        sys.stdout.write(layout_json(scenario))
+        return 0
+    write_layout(scenario, Path(args.out))
+    print(f"{scenario.name}: a Foxglove layout for {scenario.world.n_agents} agent(s); "
+          f"wrote {args.out}")
+    return 0
+
+
 def cmd_scenarios(_args: argparse.Namespace) -> int:
     width = max(len(n) for n in SCENARIOS)
     for name, s in SCENARIOS.items():
@@ -423,7 +469,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--bag-name", metavar="NAME", help="bag name (default <scenario>-<time>)")
     p.add_argument("--bag-compression", choices=COMPRESSIONS, default=COMPRESSIONS[0],
                    help="chunk compression of the bag, done by the recorder's process "
-                   "(default zstd, as rosbag2's MCAP writer)")
+                   "(default zstd)")
     p.add_argument("--foreground-recorder", action="store_true",
                    help="record at normal CPU priority (default, as processes: the recorder "
                    "runs in SCHED_IDLE once it has matched every topic, and the world waits "
@@ -495,13 +541,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_compare)
 
     p = sub.add_parser("arena", help="draw a scenario's arena (walls, goals, starts) as a PNG")
-    src = p.add_mutually_exclusive_group()
-    src.add_argument("--scenario", metavar="NAME", help="a preset (see `swarm-nf scenarios`)")
-    src.add_argument("--config", metavar="FILE.yaml", help="a scenario file")
-    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                   help="override one field (repeatable)")
+    _add_scenario_source_args(p)
     p.add_argument("--out", required=True, metavar="FILE.png", help="the picture to write")
     p.set_defaults(func=cmd_arena)
+
+    p = sub.add_parser("layout", help="a Foxglove layout for a scenario's agents and arena, "
+                       "for its bags and its live view")
+    _add_scenario_source_args(p)
+    p.add_argument("--out", metavar="FILE.json", help="the layout to write (default: stdout)")
+    p.set_defaults(func=cmd_layout)
 
     p = sub.add_parser("scenarios", help="list the presets")
     p.set_defaults(func=cmd_scenarios)
