@@ -28,7 +28,7 @@ With ``--system-only`` it measures only the system: steps/s, the start-up time t
 step and each process's peak memory (VmHWM, polled from /proc while the run lasts).
 
     python benchmarks/bench_ros.py [--steps 3000] [--agents 1,2,4,8,16,32] [--repeat 3]
-    python benchmarks/bench_ros.py --repeat 5 --agents 1,2,4 --steps 1500 --against f175c8c
+    python benchmarks/bench_ros.py --repeat 5 --agents 1,2,4 --steps 1500 --against def0395
     python benchmarks/bench_ros.py --system-only --steps 1000 --repeat 1
 """
 
