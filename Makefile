@@ -70,7 +70,7 @@ section32: $(BUILT)
 		$(S32)/seeds-0/paper-II-swarm/results.json \
 		$(S32)/seeds-0/paper-II-individual-same-learner/results.json \
 		--label paper-II-individual --label paper-II-swarm \
-		--label "paper-II-individual-same-learner (no swarm rewards)" \
+		--label "same learner, no swarm rewards" \
 		--out $(S32)/fig15_maze.png --routes $(S32)/fig14_maze_routes.png \
 		--title "Simulation II, maze (Fig. 15b)"
 	cd research && ../$(PY) report32.py ../$(S32) > ../$(S32)/report.md && \
