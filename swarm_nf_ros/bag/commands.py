@@ -120,6 +120,10 @@ def info(path: Path) -> tuple[str, list[str]]:
         per_topic = ", ".join(f"{n} on {t}" for t, n in sorted(lost.items()))
         lines.append(f"Lost messages:     {sum(lost.values())} ({per_topic}): the recorder fell "
                      "behind and DDS no longer held them")
+    if run.foreign_lost:
+        per_topic = ", ".join(f"{n} on {t}" for t, n in sorted(run.foreign_lost.items()))
+        lines.append(f"Foreign lost:      {sum(run.foreign_lost.values())} ({per_topic}): a "
+                     "foreign publisher's, not the world's (its record is all in the bag)")
     return "\n".join(lines), reader.problems()
 
 

@@ -18,11 +18,14 @@ from swarm_nf_ros.bag.writer import BagError
 from swarm_nf_ros.config import ScenarioConfig, WorldConfig, from_mapping, to_mapping
 from swarm_nf_ros.errors import ConfigError
 
-__all__ = ["LOST_MESSAGES", "RunDescription"]
+__all__ = ["FOREIGN_LOST_MESSAGES", "LOST_MESSAGES", "RunDescription"]
 
 _PREFIX = "swarm_nf."
 LOST_MESSAGES = f"{_PREFIX}lost_messages"
 """The custom-data key of the messages DDS reported lost to the recorder (JSON: topic -> n)."""
+FOREIGN_LOST_MESSAGES = f"{_PREFIX}foreign_lost_messages"
+"""As :data:`LOST_MESSAGES`, for losses on a topic with a foreign publisher that the world's
+own record shows were none of the world's messages (JSON: topic -> n)."""
 
 
 @dataclass(frozen=True)
@@ -41,6 +44,8 @@ class RunDescription:
     world: Mapping[str, Any] | None = field(default=None, compare=False)
     """The scenario's ``world`` section (arena, obstacles, goals, starts), as in its YAML."""
     lost_messages: Mapping[str, int] = field(default_factory=dict)
+    foreign_lost: Mapping[str, int] = field(default_factory=dict)
+    """Messages of foreign publishers the recorder did not get (:data:`FOREIGN_LOST_MESSAGES`)."""
 
     @classmethod
     def of_scenario(cls, scenario: ScenarioConfig) -> RunDescription:
@@ -78,6 +83,8 @@ class RunDescription:
             out[f"{_PREFIX}world"] = json.dumps(self.world)
         if self.lost_messages:
             out[LOST_MESSAGES] = json.dumps(dict(self.lost_messages))
+        if self.foreign_lost:
+            out[FOREIGN_LOST_MESSAGES] = json.dumps(dict(self.foreign_lost))
         return out
 
     @classmethod
@@ -123,6 +130,8 @@ class RunDescription:
             world=parsed("world", json.loads, _is_world),
             lost_messages={str(t): n for t, n in (
                 parsed("lost_messages", json.loads, count_map) or {}).items()},
+            foreign_lost={str(t): n for t, n in (
+                parsed("foreign_lost_messages", json.loads, count_map) or {}).items()},
         )
         return run, problems
 

@@ -49,6 +49,7 @@ import os
 import struct
 import sys
 import time
+from collections import Counter
 from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
@@ -64,7 +65,7 @@ from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 from visualization_msgs.msg import MarkerArray
 
-from swarm_nf_ros.bag.description import LOST_MESSAGES, RunDescription
+from swarm_nf_ros.bag.description import FOREIGN_LOST_MESSAGES, LOST_MESSAGES, RunDescription
 from swarm_nf_ros.bag.writer import BagSink, BagWriter, QosSpec
 from swarm_nf_ros.bag.writer_process import BagWriterProcess
 from swarm_nf_ros.ros import convert
@@ -75,6 +76,7 @@ from swarm_nf_ros.ros.events import (
     EventFileReader,
     RunAborted,
     RunFinished,
+    encode_event,
 )
 from swarm_nf_ros.ros.names import CRASH_FLAG, Status
 from swarm_nf_ros.ros.guard import PublisherGuard
@@ -181,6 +183,12 @@ def _marker_from_cdr(cdr: bytes) -> tuple[int, bool] | None:
     return sec * 1_000_000_000 + nanosec, namespace == ARENA_NAMESPACE
 
 
+def _event_key(ns: int, event: Event) -> str:
+    """An episode event and its stamp, compared as the wire carries them."""
+    kind, values = encode_event(event)
+    return json.dumps([ns, kind.value, values], sort_keys=True)
+
+
 def _drained(_msg: bytes) -> None:
     raise AssertionError("a recorder tap was dispatched by an executor")
 
@@ -231,6 +239,8 @@ class RecorderNode(Node):
         self._record = (EventFileReader(Path(s.world_events_file)) if s.world_events_file
                         else None)
         self._record_ended = False
+        self._events_written: Counter[str] = Counter()
+        """The episode events in the bag, by :func:`_event_key`."""
         self._last_message_at = self._drained_at = time.monotonic()
         self._lag_s = 0.0
         """How old the oldest message of the last batch was when it was taken."""
@@ -301,7 +311,9 @@ class RecorderNode(Node):
         try:
             for received, _, topic, data in batch:
                 self.writer.write(topic, data, received)
-                if topic in sparse:
+                if topic == EPISODE:
+                    events.append(data)
+                elif topic in sparse:
                     sparse[topic].append(data)
                 elif progress.counted(topic):
                     newest[topic] = data
@@ -330,7 +342,9 @@ class RecorderNode(Node):
                 progress.reward(i, *reward)
         for data in events:
             if (event := self._event_from_cdr(data)) is not None:
-                progress.event(*event)
+                self._events_written[_event_key(*event)] += 1
+                if sparse:
+                    progress.event(*event)
         self._report()
 
     def _report(self) -> None:
@@ -360,6 +374,26 @@ class RecorderNode(Node):
             f"lost {self.losses.total} message(s) so far ({counts}): the recorder fell behind",
             throttle_duration_sec=1.0,
         )
+
+    def _world_losses(self) -> dict[str, int]:
+        """The losses that may be the run's own: all of them, except on /swarm/episode with a
+        foreign publisher there, where the world's own record (``world_events_file``) says
+        whether any of the world's events is missing from the bag. If none is, the loss was
+        the foreign publisher's: it goes into the metadata apart, and is not a failure."""
+        lost = dict(self.losses.lost)
+        if (EPISODE not in lost or self._record is None
+                or not any(f.topic == EPISODE for f in self.guard.foreign.values())):
+            return lost
+        record = EventFileReader(self._record.path)
+        world = Counter(_event_key(ns, event) for _, ns, event in record.read())
+        if record.bad or not world or world - self._events_written:
+            return lost
+        foreign = lost.pop(EPISODE)
+        self.writer.set_custom(FOREIGN_LOST_MESSAGES, json.dumps({EPISODE: foreign}))
+        self.get_logger().warning(
+            f"{foreign} message(s) lost on {EPISODE}, none of them the world's (all "
+            f"{world.total()} events of its record are in the bag): a foreign publisher's")
+        return lost
 
     def _observe(self, now: float) -> tuple[float, float]:
         """For the priority watch: seconds since the last drain, the last batch's lag."""
@@ -458,8 +492,14 @@ class RecorderNode(Node):
         silence = watchdog.expired(time.monotonic(), seen)
         if silence is None:
             return
+        alive = self.guard.publishers(CLOCK) == [WORLD]
         self.on_shutdown()
-        reason = f"{watchdog.reason(silence)}; closed {self.writer.folder}"
+        reason = watchdog.reason(silence)
+        if alive:  # its messages stopped reaching this recorder (docs/bags.md: the cut-off)
+            reason = (f"no message from the world for {silence:.1f} s (world_timeout "
+                      f"{watchdog.timeout_s:g} s) while it is still on the graph: the recorder "
+                      "was cut off from it, exiting")
+        reason = f"{reason}; closed {self.writer.folder}"
         self.error = reason if self.error is None else f"{reason}; {self.error}"
 
     def ready_to_exit(self) -> bool:
@@ -482,13 +522,13 @@ class RecorderNode(Node):
         if not self.done.done():
             self._drain()
         if not self.done.done():
-            lost = self.losses.lost
+            self.guard.check_all(settle=True)  # a stop comes before the guard's next poll
+            lost = self._world_losses()
             if lost:
                 self.writer.set_custom(LOST_MESSAGES, json.dumps(lost))
                 self.error = (f"{self.losses.total} message(s) lost "
                               f"({', '.join(f'{t}: {n}' for t, n in lost.items())}); "
                               "the bag holds the rest")
-            self.guard.check_all(settle=True)  # a stop comes before the guard's next poll
             if self.guard.foreign:
                 self.writer.set_custom(FOREIGN_PUBLISHERS_KEY, json.dumps(list(self.guard.foreign)))
             try:

@@ -162,3 +162,45 @@ def test_the_recorder_reads_a_rewards_status_and_a_markers_writer_from_their_byt
     for junk in (b"", b"\x00\x01\x00\x00", b"\x00\x01\x00\x00" + bytes(7), b"\xff" * 40):
         assert _reward_from_cdr(junk) is None
         assert _marker_from_cdr(junk) is None
+
+
+def test_a_flood_lost_on_the_episode_topic_is_the_foreigners_only_if_the_worlds_record_is_in(
+    tmp_path,
+):
+    """Losses on /swarm/episode with a foreign publisher there are set apart (metadata, not a
+    failure) only when every event of the world's own record is in the bag; one missing world
+    event, no foreign publisher there, or a loss on another topic stays the recorder's loss."""
+    from collections import Counter
+    from types import SimpleNamespace
+
+    from swarm_nf_ros.ros.events import EventFileReader, EpisodeStarted, RunFinished, event_line
+    from swarm_nf_ros.ros.policy import WORLD, Foreign
+    from swarm_nf_ros.ros.recorder import RecorderNode, _event_key
+    from swarm_nf_ros.ros.recorder_loss import LostMessages
+    from swarm_nf_ros.ros.topics import EPISODE, POSES
+
+    world = [(100, EpisodeStarted(1, 0)), (900, RunFinished(1, 8))]
+
+    def node(lost, in_bag, foreign_topic=EPISODE):
+        path = tmp_path / "world.events.jsonl"
+        path.write_text("".join(event_line(e, ns, 0.0) for ns, e in world))
+        losses = LostMessages()
+        losses.lost.update(lost)
+        custom: dict[str, str] = {}
+        foreign = Foreign(foreign_topic, "/", "forger", WORLD)
+        fake = SimpleNamespace(
+            losses=losses, _record=EventFileReader(path),
+            guard=SimpleNamespace(foreign={foreign.describe(): foreign}),
+            _events_written=Counter(_event_key(ns, e) for ns, e in in_bag),
+            writer=SimpleNamespace(set_custom=custom.__setitem__),
+            get_logger=lambda: SimpleNamespace(warning=lambda _line: None),
+        )
+        return RecorderNode._world_losses(fake), custom
+
+    forged = (0, RunFinished(1, 1))
+    left, custom = node({EPISODE: 40}, [*world, forged, world[0]])
+    assert left == {} and json.loads(custom["swarm_nf.foreign_lost_messages"]) == {EPISODE: 40}
+    left, custom = node({EPISODE: 40, POSES: 2}, world)
+    assert left == {POSES: 2} and "swarm_nf.foreign_lost_messages" in custom
+    assert node({EPISODE: 40}, [world[0], forged])[0] == {EPISODE: 40}
+    assert node({EPISODE: 40}, world, foreign_topic=POSES)[0] == {EPISODE: 40}

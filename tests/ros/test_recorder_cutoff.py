@@ -55,23 +55,30 @@ def test_a_recorder_stopped_for_3_s_holds_the_world_and_records_every_step(domai
 
 def test_a_recorder_that_lost_messages_still_finishes_its_bag(domain_id, tmp_path):
     """The world not waiting for it (``--recorder-window 0``): DDS drops what the writers no
-    longer hold. The recorder hears the rest of the run, counts the loss per topic from the
-    writers' sequence numbers, finishes the bag and fails in one line naming it."""
+    longer hold. The recorder counts the loss per topic from the writers' sequence numbers,
+    finishes the bag and fails in one line naming it. Or, in some runs (docs/bags.md: Fast
+    DDS's shared-memory health check), the world's writers never reach it again: it then ends
+    by its world timeout, saying it was cut off, with the bag finished all the same."""
     code, stderr, out, during = _stop_recorder(domain_id, tmp_path, "--recorder-window", "0")
     assert during > 150, f"too few steps ({during}) while stopped to lose any"
     assert code == 1, stderr[-4000:]
     failed = [line for line in stderr.splitlines() if line.startswith("ERROR: ")]
     assert len(failed) == 1 and failed[0].startswith("ERROR: recorder: "), stderr[-4000:]
-    assert "message(s) lost (" in failed[0] and "/swarm/poses: " in failed[0]
+    cut_off = "while it is still on the graph: the recorder was cut off" in failed[0]
+    assert cut_off or ("message(s) lost (" in failed[0] and "/swarm/poses: " in failed[0]), \
+        failed[0]
     assert "killed by SIGKILL" not in stderr
     bag = tmp_path / "bags" / "stopped"
     meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
-    lost = json.loads(meta["custom_data"]["swarm_nf.lost_messages"])
+    lost = json.loads(meta["custom_data"].get("swarm_nf.lost_messages", "{}"))
     recorded = {t["topic_metadata"]["name"]: t["message_count"]
                 for t in meta["topics_with_message_count"]}
     record = json.loads((out / "run.json").read_text())
     states = sum(e["steps"] for e in record["episodes"]) + len(record["episodes"])
     for topic in ("/swarm/poses", "/clock"):  # one a step: recorded and lost are all of them
-        assert lost[topic] > 0 and recorded[topic] + lost[topic] == states, topic
-    events = recorded["/swarm/episode"]
-    assert events >= 2 * 12 + 1, "it heard the run to its end"
+        if cut_off:  # what came after its last message is neither recorded nor counted
+            assert recorded[topic] + lost.get(topic, 0) < states, topic
+        else:
+            assert lost[topic] > 0 and recorded[topic] + lost[topic] == states, topic
+    if not cut_off:
+        assert recorded["/swarm/episode"] >= 2 * 12 + 1, "it heard the run to its end"
