@@ -515,6 +515,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, metavar="FILE.png", help="the picture to write")
     p.set_defaults(func=cmd_arena)
 
+    from swarm_nf_ros.sweep.commands import add_sweep_parser
+
+    add_sweep_parser(sub)
+
     p = sub.add_parser("scenarios", help="list the presets")
     p.set_defaults(func=cmd_scenarios)
     return parser
