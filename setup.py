@@ -72,6 +72,8 @@ setup(
         "test": ["pytest>=8", "mypy>=1.10", "types-PyYAML", "rosbags>=0.10",
                  # a WebSocket client for the --foxglove tests
                  "websockets>=13"],
+        # `swarm-nf sweep`: the cells on Dask distributed (docs/sweeps.md says why not Ray).
+        "sweep": ["distributed>=2024.8"],
         # `make build` recompiles the learner in place with these (no isolated build).
         "build": ["Cython>=3.0,<4", "setuptools>=68"],
     },

@@ -29,7 +29,7 @@ __all__ = ["RETRIES", "Engine", "EngineError", "open_engine"]
 
 RETRIES = 2
 """Times a cell whose worker died is tried again, before it is reported failed."""
-_CONNECT_TIMEOUT_S = 20.0
+_CONNECT_TIMEOUT_S = 10.0
 
 
 class EngineError(SwarmNfError):
@@ -78,6 +78,7 @@ class Engine:
         self.address = address
         self.refused: dict[str, str] = {}
         self._futures: dict[Any, tuple[str, dict[str, Any], dict[str, Any]]] = {}
+        self._queue: list[tuple[str, dict[str, Any], dict[str, Any]]] = []
         self._submitted = 0
 
     def check_workers(self, expected: Mapping[str, Any], say: Callable[[str], None]) -> int:
@@ -103,31 +104,51 @@ class Engine:
             say(f"refused worker {worker}: {why}")
 
     def submit(self, digest: str, config: dict[str, Any], expected: dict[str, Any]) -> None:
-        self._submitted += 1
-        kwargs: dict[str, Any] = {}
-        if self.refused:
-            allowed = [w for w in self.client.scheduler_info()["workers"] if w not in self.refused]
-            kwargs = {"workers": allowed, "allow_other_workers": False}
-        future = self.client.submit(_task, config, expected, pure=False,
-                                    key=f"cell-{digest[:16]}-{self._submitted}", **kwargs)
-        self._futures[future] = (digest, config, expected)
+        """Queue a cell; :meth:`wait` hands it to Dask when a worker's thread is free."""
+        self._queue.append((digest, config, expected))
+        self._fill()
+
+    def _fill(self) -> None:
+        """Keep as many cells with Dask as the usable workers have threads, so that a cell
+        is only ever on a worker that runs it: a worker's death then counts against the
+        cells it was running, not against cells waiting behind them (Dask queues a small
+        batch of tasks on the workers themselves)."""
+        threads = self.client.nthreads()
+        usable = [w for w in threads if w not in self.refused]
+        room = max(1, sum(threads[w] for w in usable)) - len(self._futures)
+        while self._queue and room > 0:
+            digest, config, expected = self._queue.pop(0)
+            self._submitted += 1
+            kwargs: dict[str, Any] = {}
+            if self.refused:
+                kwargs = {"workers": usable, "allow_other_workers": False}
+            future = self.client.submit(_task, config, expected, pure=False,
+                                        key=f"cell-{digest[:16]}-{self._submitted}", **kwargs)
+            self._futures[future] = (digest, config, expected)
+            room -= 1
 
     @property
     def pending(self) -> int:
-        return len(self._futures)
+        return len(self._futures) + len(self._queue)
 
     def running(self) -> int:
         """The submitted cells that a worker is running now."""
         mine = {f.key for f in self._futures}
-        return sum(k in mine for keys in self.client.processing().values() for k in keys)
+        threads = self.client.nthreads()
+        return sum(min(threads.get(w, 1), sum(k in mine for k in keys))
+                   for w, keys in self.client.processing().items())
 
     def wait(self, timeout_s: float, say: Callable[[str], None]) -> list[Outcome]:
         """The cells finished or failed within ``timeout_s``; a cell a refused worker turned
         down is submitted again, to the others."""
+        self._fill()
         if not self._futures:
             return []
-        done, _ = distributed.wait(list(self._futures), timeout=timeout_s,
-                                   return_when="FIRST_COMPLETED")
+        try:
+            done, _ = distributed.wait(list(self._futures), timeout=timeout_s,
+                                       return_when="FIRST_COMPLETED")
+        except TimeoutError:
+            return []
         out = []
         for future in done:
             digest, config, expected = self._futures.pop(future)
@@ -147,9 +168,11 @@ class Engine:
             else:
                 why = f"{type(exc).__name__}: {exc}" if exc is not None else future.status
                 out.append(Outcome(digest, error=why.splitlines()[0] if why else "failed"))
+        self._fill()
         return out
 
     def cancel(self) -> None:
+        self._queue.clear()
         if self._futures:
             self.client.cancel(list(self._futures))
             self._futures.clear()
@@ -176,6 +199,9 @@ def open_engine(address: str | None, workers: int | None) -> Iterator[Engine]:
     with ExitStack() as stack:
         stack.enter_context(dask.config.set({
             "distributed.scheduler.allowed-failures": RETRIES,
+            # A worker holds only the cells it runs: a worker's death then counts against
+            # those cells alone, not against cells queued behind them.
+            "distributed.scheduler.worker-saturation": 1.0,
             # A sweep says what failed in its own words; Dask's logs would repeat it.
             "distributed.admin.log-format": "%(message)s",
         }))

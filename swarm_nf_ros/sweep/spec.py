@@ -16,7 +16,7 @@ import yaml
 from swarm_nf_ros.config import ScenarioConfig
 from swarm_nf_ros.errors import ConfigError
 from swarm_nf_ros.scenarios import SCENARIOS, resolve
-from swarm_nf_ros.sweep.criteria import FIGURE_NAMES
+from swarm_nf_ros.sweep.criteria import FIGURE_NAMES, FIGURES
 
 __all__ = ["Cell", "Row", "SpecError", "SweepSpec", "load_spec", "parse_spec"]
 
@@ -288,8 +288,10 @@ def _known(name: Any, variants: Sequence[str], where: str) -> None:
 def _figures(value: Any) -> tuple[str, ...]:
     if value is None:
         return FIGURE_NAMES
-    if not isinstance(value, list) or not value or any(v not in FIGURE_NAMES for v in value):
-        raise ConfigError(f"figures: must be a list of {', '.join(FIGURE_NAMES)}, got {value!r}")
+    if not isinstance(value, list) or not value or any(v not in FIGURES for v in value):
+        raise ConfigError(f"figures: must be a list of {', '.join(FIGURES)}, got {value!r}")
+    if len(set(value)) != len(value):
+        raise ConfigError("figures: lists a figure twice")
     return tuple(value)
 
 
