@@ -202,6 +202,9 @@ def open_engine(address: str | None, workers: int | None) -> Iterator[Engine]:
             # A worker holds only the cells it runs: a worker's death then counts against
             # those cells alone, not against cells queued behind them.
             "distributed.scheduler.worker-saturation": 1.0,
+            # Dask's statistical profiler samples each worker's stack every 10 ms, taking the
+            # GIL from the cell it runs.
+            "distributed.worker.profile.enabled": False,
             # A sweep says what failed in its own words; Dask's logs would repeat it.
             "distributed.admin.log-format": "%(message)s",
         }))

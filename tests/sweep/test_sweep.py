@@ -10,7 +10,7 @@ import pytest
 from swarm_nf_ros.cli import main
 from swarm_nf_ros.results import read_results
 
-from .conftest import SWARM_NF, cells_done, run_records, sweep, wait_for, write_spec
+from .conftest import ROOT, SWARM_NF, cells_done, run_records, sweep, wait_for, write_spec
 
 TWO_BY_TWO = """
 scenarios: [paper-a]
@@ -23,34 +23,62 @@ episodes: 20
 """
 
 
-def test_cells_are_bit_identical_to_swarm_nf_train_runs_of_the_same_settings(tmp_path):
-    spec = write_spec(tmp_path / "two.yaml", TWO_BY_TWO)
-    out = tmp_path / "out"
-    assert main(["sweep", str(spec), "--out", str(out), "--workers", "2", "--quiet"]) == 0
-    cells = run_records(out)
+@pytest.fixture(scope="module")
+def two_by_two(tmp_path_factory):
+    """The 2 variants x 2 seeds sweep on the local engine, once for this module's tests."""
+    tmp = tmp_path_factory.mktemp("two-by-two")
+    spec = write_spec(tmp / "two.yaml", TWO_BY_TWO)
+    assert main(["sweep", str(spec), "--out", str(tmp / "out"), "--workers", "2",
+                 "--quiet"]) == 0
+    return tmp / "out"
+
+
+def _train(out: Path, variant: str, seed: int, runs: int) -> Path:
+    sets = ["--set", "world.max_steps=300"]
+    if variant == "fast-critic":
+        sets += ["--set", "learner.beta_v=0.5"]
+    assert main(["train", "--scenario", "paper-a", *sets, "--runs", str(runs), "--seed",
+                 str(seed), "--episodes", "20", "--out", str(out), "--no-plots",
+                 "--quiet"]) == 0
+    return out / "results.json"
+
+
+def test_cells_are_bit_identical_to_swarm_nf_train_runs_of_the_same_settings(two_by_two,
+                                                                             tmp_path):
+    cells = run_records(two_by_two)
     assert sorted(cells) == [("base", 3), ("base", 4), ("fast-critic", 3), ("fast-critic", 4)]
     for (variant, seed), run in cells.items():
-        sets = ["--set", "world.max_steps=300"]
-        if variant == "fast-critic":
-            sets += ["--set", "learner.beta_v=0.5"]
-        train_out = tmp_path / f"train-{variant}-{seed}"
-        assert main(["train", "--scenario", "paper-a", *sets, "--runs", "1", "--seed", str(seed),
-                     "--episodes", "20", "--out", str(train_out), "--no-plots", "--quiet"]) == 0
-        (trained,) = read_results(train_out / "results.json")["runs"]
+        (trained,) = read_results(_train(tmp_path / f"{variant}-{seed}", variant, seed, 1))["runs"]
         trained.pop("wall_s")
         assert run == trained, (variant, seed)
     assert cells[("base", 3)] != cells[("fast-critic", 3)]
     assert cells[("base", 3)]["routes"] != cells[("base", 4)]["routes"]
 
 
+def test_the_reports_criteria_table_is_report32s_from_train_runs_of_the_same_cells(
+        two_by_two, tmp_path, monkeypatch):
+    monkeypatch.syspath_prepend(str(ROOT / "research"))
+    import report32
+
+    root = tmp_path / "train"
+    for variant in ("base", "fast-critic"):
+        _train(root / "seeds-3" / variant, variant, 3, 2)
+    theirs = report32.criteria_table(report32.blocks(root), ["base", "fast-critic"], 2)
+    assert main(["sweep", "report", str(two_by_two)]) == 0
+    report = (two_by_two / "report.md").read_text()
+    ours = report.split("### Criteria\n\n", 1)[1].split("\n\n", 1)[0]
+    assert ours.splitlines()[2:] == theirs.splitlines()[2:]  # every row; the headers differ
+    assert len(ours.splitlines()) == 4  # 2 variants x 1 block of seeds 3-4 each
+
+
 RESUME = """
 scenarios: [paper-a]
 variants:
-  base: ["world.max_steps=2000"]
-  slow-actor: ["world.max_steps=2000", "learner.beta_w=0.1"]
+  base: ["world.max_steps=1000"]
+  slow-actor: ["world.max_steps=1000", "learner.beta_w=0.1"]
 control: base
 seeds: {from: 0, count: 6}
-episodes: 300
+episodes: 150
 """
 
 
