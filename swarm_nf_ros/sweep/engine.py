@@ -11,6 +11,8 @@ from __future__ import annotations
 import logging
 import multiprocessing
 import os
+import signal
+import tempfile
 from collections.abc import Callable, Iterator, Mapping
 from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass
@@ -57,6 +59,13 @@ def _task(config: dict[str, Any], expected: dict[str, Any]) -> tuple[bytes, str]
 
 def _identity() -> dict[str, Any]:
     return worker_identity()
+
+
+def dask_setup(worker: Any) -> None:
+    """In a local worker process, at its start (Dask's ``preload`` hook): Ctrl-C is the
+    driver's, which stops the cluster; the workers, in the terminal's process group too, would
+    otherwise each die with a traceback of their own."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def _preload_forkserver(stack: ExitStack) -> None:
@@ -217,7 +226,9 @@ def open_engine(address: str | None, workers: int | None) -> Iterator[Engine]:
             n = workers or os.cpu_count() or 1
             cluster = stack.enter_context(distributed.LocalCluster(
                 n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
-                silence_logs=logging.CRITICAL))
+                silence_logs=logging.CRITICAL, preload=[__name__],
+                local_directory=stack.enter_context(
+                    tempfile.TemporaryDirectory(prefix="swarm-nf-sweep-"))))
             client = stack.enter_context(distributed.Client(cluster))
             where = f"a local cluster of {n} worker(s)"
         else:

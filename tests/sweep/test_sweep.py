@@ -113,7 +113,7 @@ def test_a_sweep_interrupted_midway_resumes_with_only_the_missing_cells(tmp_path
     log = (tmp_path / "first.log").open("w")
     driver = subprocess.Popen([*SWARM_NF, "sweep", str(spec), "--out", str(out), "--workers",
                                "2"], cwd=tmp_path, stdout=log, stderr=subprocess.STDOUT,
-                              env=clean_env)
+                              env=clean_env, start_new_session=True)
     try:
         wait_for(lambda: len(cells_done(out)) >= 1, 120, "first cell", driver)
         workers = wait_for(lambda: _workers(driver.pid), 30, "worker processes", driver)
@@ -122,7 +122,7 @@ def test_a_sweep_interrupted_midway_resumes_with_only_the_missing_cells(tmp_path
         before_kill = len(cells_done(out))
         wait_for(lambda: len(cells_done(out)) >= before_kill + 2, 120,
                  "cells after the worker was killed", driver)
-        driver.send_signal(signal.SIGINT)
+        os.killpg(driver.pid, signal.SIGINT)  # as Ctrl-C does: the driver and its workers
         assert driver.wait(timeout=60) == 130
     finally:
         if driver.poll() is None:
