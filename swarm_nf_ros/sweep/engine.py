@@ -32,6 +32,7 @@ __all__ = ["RETRIES", "Engine", "EngineError", "open_engine"]
 RETRIES = 2
 """Times a cell whose worker died is tried again, before it is reported failed."""
 _CONNECT_TIMEOUT_S = 10.0
+_WORKERS_TIMEOUT_S = 60.0
 
 
 class EngineError(SwarmNfError):
@@ -93,6 +94,13 @@ class Engine:
     def check_workers(self, expected: Mapping[str, Any], say: Callable[[str], None]) -> int:
         """Refuse every worker whose code is not ``expected`` (one line each); the number of
         workers left. :class:`EngineError` if none is."""
+        if not self.client.nthreads():
+            try:
+                self.client.wait_for_workers(1, timeout=_WORKERS_TIMEOUT_S)
+            except TimeoutError:
+                raise EngineError(f"{self.address}: no worker joined the scheduler within "
+                                  f"{_WORKERS_TIMEOUT_S:g} s (start them with `dask worker "
+                                  "ADDRESS`, docs/sweeps.md)") from None
         found = self.client.run(_identity, on_error="return")
         for worker, answer in sorted(found.items()):
             if isinstance(answer, BaseException):
@@ -115,7 +123,6 @@ class Engine:
     def submit(self, digest: str, config: dict[str, Any], expected: dict[str, Any]) -> None:
         """Queue a cell; :meth:`wait` hands it to Dask when a worker's thread is free."""
         self._queue.append((digest, config, expected))
-        self._fill()
 
     def _fill(self) -> None:
         """Keep as many cells with Dask as the usable workers have threads, so that a cell

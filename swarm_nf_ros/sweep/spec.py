@@ -11,9 +11,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import yaml
-
-from swarm_nf_ros.config import ScenarioConfig
+from swarm_nf_ros.config import ScenarioConfig, read_yaml
 from swarm_nf_ros.errors import ConfigError
 from swarm_nf_ros.scenarios import SCENARIOS, resolve
 from swarm_nf_ros.sweep.criteria import FIGURE_NAMES, FIGURES
@@ -78,17 +76,11 @@ def load_spec(path: str | Path) -> SweepSpec:
     """The SPEC at ``path``; every error is a :class:`SpecError` naming the file and field."""
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise SpecError(f"{path}: cannot read ({exc.strerror or exc})") from None
+        data = read_yaml(path)
     except UnicodeDecodeError:
         raise SpecError(f"{path}: not a text file") from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        at = f" at line {mark.line + 1}" if mark is not None else ""
-        raise SpecError(f"{path}: not valid YAML{at}") from None
+    except ConfigError as exc:
+        raise SpecError(str(exc)) from None
     try:
         return parse_spec(data, path)
     except ConfigError as exc:

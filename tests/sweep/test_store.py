@@ -8,20 +8,23 @@ from swarm_nf_ros.sweep.version import code_version
 SPEC = "scenarios: [paper-a]\nvariants: {a: [], b: [learner.gamma=0.95]}\nseeds: [0, 1]\n"
 
 
-def _fake_cells(store: CellStore, todo) -> None:
-    for digest, (key, _) in todo.items():
-        store.put(digest, key, {"seed": key["seed"]}, {"address": "here"}, None)
-
-
-def test_cells_are_found_by_key_and_a_damaged_or_foreign_file_is_run_again(tmp_path):
+def _swept(tmp_path: Path):
+    """A SPEC planned once and its cells filed (with stand-in runs): what plan sees later."""
     spec_path = tmp_path / "s.yaml"
     spec_path.write_text(SPEC)
     spec = load_spec(spec_path)
     store = CellStore(tmp_path / "out")
     identity = code_version().identity()
     first = plan(spec, store, identity)
+    for digest, (key, _) in first.todo.items():
+        store.put(digest, key, {"seed": key["seed"]}, {"address": "here"}, None)
+    first.manifest.write()
+    return spec, store, identity, first
+
+
+def test_cells_are_found_by_key_and_a_damaged_or_foreign_file_is_run_again(tmp_path):
+    spec, store, identity, first = _swept(tmp_path)
     assert len(first.todo) == 4 and first.reused == 0
-    _fake_cells(store, first.todo)
     assert plan(spec, store, identity).todo == {}
     digests = list(first.todo)
     store.path(digests[0]).write_text('{"digest": "')  # cut short
@@ -34,17 +37,9 @@ def test_cells_are_found_by_key_and_a_damaged_or_foreign_file_is_run_again(tmp_p
 
 
 def test_changed_code_runs_every_cell_again_and_says_what_changed(tmp_path):
-    spec_path = tmp_path / "s.yaml"
-    spec_path.write_text(SPEC)
-    spec = load_spec(spec_path)
-    store = CellStore(tmp_path / "out")
-    identity = code_version().identity()
-    first = plan(spec, store, identity)
-    _fake_cells(store, first.todo)
-    first.manifest.write()
+    spec, store, identity, _ = _swept(tmp_path)
     newer = dict(identity, sources="f" * 64)
     later = plan(spec, store, newer)
     assert len(later.todo) == 4 and later.superseded == 4
     notes = {e.superseded[0] for e in later.manifest}
     assert notes == {f"code changed: sources {identity['sources'][:12]} -> ffffffffffff"}
-    assert Path(store.cells).is_dir()
