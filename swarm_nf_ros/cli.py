@@ -17,13 +17,11 @@ from typing import Any
 
 from swarm_nf_ros.bag.mcap_file import COMPRESSIONS
 from swarm_nf_ros.config import BaselineConfig, ScenarioConfig
-from swarm_nf_ros.errors import ConfigError, SwarmNfError
+from swarm_nf_ros.errors import EXIT_BAD_INPUT, ConfigError, SwarmNfError
 from swarm_nf_ros.results import read_results
 from swarm_nf_ros.scenarios import SCENARIOS, resolve
 
 __all__ = ["main"]
-
-EXIT_BAD_INPUT = 2
 
 
 def _error(message: str) -> int:

@@ -5,9 +5,12 @@ from __future__ import annotations
 import errno
 
 __all__ = [
-    "BuildError", "CheckpointError", "ConfigError", "SwarmNfError", "UnknownScenarioError",
-    "describe_os_error",
+    "EXIT_BAD_INPUT", "BuildError", "CheckpointError", "ConfigError", "SwarmNfError",
+    "UnknownScenarioError", "describe_os_error",
 ]
+
+EXIT_BAD_INPUT = 2
+"""The exit status of a command or node script refused its input (a flag, a file, a parameter)."""
 
 
 def describe_os_error(exc: BaseException) -> str:

@@ -22,10 +22,13 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 
-from swarm_nf_ros.errors import SwarmNfError
+from swarm_nf_ros.errors import EXIT_BAD_INPUT, SwarmNfError
 
 __all__ = [
     "DISCOVERY_PROFILE",
+    "LAUNCHER_PID_FLAG",
+    "StopFlag",
+    "die_with_launcher",
     "make_executor",
     "node_main",
     "params_file_error",
@@ -37,8 +40,10 @@ __all__ = [
 ]
 
 EXIT_FAILED = 1
-EXIT_BAD_INPUT = 2
 LINGER_S = 5.0
+LAUNCHER_PID_FLAG = "--launcher-pid"
+"""The node scripts' flag naming the launcher that started them: they end when it does."""
+_PR_SET_PDEATHSIG = 1
 
 
 def make_executor(context: Context | None = None, kind: str | None = None) -> Executor:
@@ -182,6 +187,23 @@ def params_file_error(argv: Sequence[str]) -> str | None:
     return None
 
 
+def die_with_launcher(launcher_pid: int) -> bool:
+    """Have Linux send this process SIGTERM when its parent ends, then check that the parent is
+    still ``launcher_pid``; False if the launcher ended before (this process is an orphan).
+
+    Set here at start-up rather than by the launcher between fork and exec (``preexec_fn``),
+    which can deadlock in a parent that already runs DDS threads. SIGTERM stops a node as
+    Ctrl-C does (:class:`StopFlag`): it saves its work and exits.
+    """
+    import ctypes
+
+    try:
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
+    except OSError:  # not Linux: the launcher's own stop is all there is
+        pass
+    return os.getppid() == launcher_pid
+
+
 def node_main(
     parser: argparse.ArgumentParser,
     argv: Sequence[str] | None,
@@ -193,6 +215,10 @@ def node_main(
     :func:`run_single_node` with the factory and label ``build`` makes of them."""
     from rclpy.utilities import remove_ros_args
 
+    parser.add_argument(
+        LAUNCHER_PID_FLAG, type=int, metavar="PID",
+        help="end when process PID, the launcher that started this node, ends (swarm-nf run "
+             "passes it; a node started by hand outlives its shell as any program does)")
     argv = list(sys.argv if argv is None else argv)
     ros_error: str | None = None
     try:
@@ -206,6 +232,10 @@ def node_main(
     except SystemExit as exc:
         return int(exc.code or 0)
     factory, label = build(args)
+    if args.launcher_pid is not None and not die_with_launcher(args.launcher_pid):
+        print(f"ERROR: {label}: its launcher (pid {args.launcher_pid}) has ended; not starting",
+              file=sys.stderr)
+        return EXIT_FAILED
     problem = params_file_error(argv) or ros_error
     if problem is not None:
         return _bad_input(label, problem)
@@ -245,26 +275,34 @@ class RunnableNode(Protocol):
     def destroy_node(self) -> None: ...
 
 
-class _StopFlag:
-    """SIGINT and SIGTERM only set a flag, which the spin loop tests between short spins.
+class StopFlag:
+    """While entered, SIGINT and SIGTERM only set :attr:`requested`, which the spin loops test
+    between short spins.
 
-    rclpy's own handlers would shut the context down and raise KeyboardInterrupt wherever the
-    main thread happens to be, in the middle of a learner update or of a bag write; with the
-    flag a node stops between callbacks, on a live context, and saves its work whole.
+    rclpy's own handlers, or a KeyboardInterrupt, would land wherever the main thread happens to
+    be (a learner update, a bag write, rclpy callbacks and executor internals, where it can be
+    swallowed or turned into another error); with the flag a node stops between callbacks, on a
+    live context, and saves its work whole, and the launcher stops its children and writes its
+    report. A handled signal is also reset to the default in children at exec, so Ctrl-C works
+    even where SIGINT was inherited as ignored (a shell's background job, a CI runner).
     """
 
     def __init__(self) -> None:
         self.requested = False
+        self._previous: dict[signal.Signals, Any] = {}
+
+    def __enter__(self) -> StopFlag:
         self._previous = {
-            sig: signal.signal(sig, self._handle) for sig in (signal.SIGINT, signal.SIGTERM)
+            sig: signal.signal(sig, self.handle) for sig in (signal.SIGINT, signal.SIGTERM)
         }
+        return self
 
-    def _handle(self, _signum: int, _frame: Any) -> None:
-        self.requested = True
-
-    def restore(self) -> None:
+    def __exit__(self, *_exc: object) -> None:
         for sig, handler in self._previous.items():
             signal.signal(sig, handler)
+
+    def handle(self, _signum: int, _frame: Any) -> None:
+        self.requested = True
 
 
 def _run_single_node(
@@ -276,31 +314,30 @@ def _run_single_node(
     except RuntimeError as exc:  # rcl's RCLError: bad ROS arguments, a parameter file it refuses
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         return _bad_input(label, f"ROS refused the arguments: {first}")
-    stop = _StopFlag()
     node: RunnableNode | None = None
     try:
-        try:
-            node = factory()
-        except (SwarmNfError, ParameterException) as exc:
-            return _bad_input(label, exc)
-        executor = make_executor()
-        executor.add_node(typing.cast(Node, node))
-        try:
-            spin_until_done(executor, node.done, stop=lambda: stop.requested)
-            if stop.requested:
+        with StopFlag() as stop:  # left (the handlers restored) before the node is destroyed
+            try:
+                node = factory()
+            except (SwarmNfError, ParameterException) as exc:
+                return _bad_input(label, exc)
+            executor = make_executor()
+            executor.add_node(typing.cast(Node, node))
+            try:
+                spin_until_done(executor, node.done, stop=lambda: stop.requested)
+                if stop.requested:
+                    node.on_shutdown()
+                    return 130
+                # e.g. the world lets the agents hear the last event before its writers go away.
+                spin_until(executor, lambda: stop.requested or node.ready_to_exit(), LINGER_S)
+            except (KeyboardInterrupt, ExternalShutdownException):
                 node.on_shutdown()
                 return 130
-            # e.g. the world lets the agents hear the last event before its writers go away.
-            spin_until(executor, lambda: stop.requested or node.ready_to_exit(), LINGER_S)
-        except (KeyboardInterrupt, ExternalShutdownException):
-            node.on_shutdown()
-            return 130
-        if node.error:
-            print(f"ERROR: {label}: {node.error}", file=sys.stderr)
-            return EXIT_FAILED
-        return 0
+            if node.error:
+                print(f"ERROR: {label}: {node.error}", file=sys.stderr)
+                return EXIT_FAILED
+            return 0
     finally:
-        stop.restore()
         if node is not None and destroy:
             node.destroy_node()
         rclpy.try_shutdown()

@@ -16,7 +16,6 @@ import itertools
 import os
 import random
 import subprocess
-import sys
 import time
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
@@ -29,6 +28,7 @@ from rclpy.parameter import Parameter
 from swarm_nf_ros.errors import SwarmNfError
 from swarm_nf_ros.ros.agent_node import AgentNode
 from swarm_nf_ros.ros.events import EpisodeRecord
+from swarm_nf_ros.ros.launch.plan import node_commands
 from swarm_nf_ros.ros.runtime import remove_stale_shm, spin_until, use_fast_discovery
 from swarm_nf_ros.ros.system import InProcessRun, run_in_process
 from swarm_nf_ros.ros.world_node import WorldNode
@@ -155,8 +155,9 @@ def running_system(
     with ``bag_root``, also the recorder, writing ``bag_root/bag_name``.
 
     ``world_params``, ``agent_params`` (per agent index) and ``recorder_params`` are further
-    ROS parameters (docs/ros.md's parameter table). ``domain_id`` defaults to :func:`next_domain_id`. The nodes are
-    destroyed and the context shut down on leaving (a recorder still running closes its bag).
+    ROS parameters (docs/ros.md's parameter table). ``domain_id`` defaults to
+    :func:`next_domain_id`. The nodes are destroyed and the context shut down on leaving (a
+    recorder still running closes its bag).
     """
     shared: dict[str, Any] = {"episodes": episodes, "seed": seed}
     if config is not None:
@@ -216,19 +217,6 @@ def poll_until(
         if time.monotonic() >= deadline:
             raise SystemTimeout(f"{what}: not within {timeout_s:g} s")
         time.sleep(interval_s)
-
-
-def node_commands(params_file: Path, n_agents: int) -> dict[str, list[str]]:
-    """The command lines of a run's nodes (recorder, world, agents), each reading
-    ``params_file``."""
-    ros = ["--ros-args", "--params-file", str(params_file)]
-    py = [sys.executable, "-m"]
-    return {
-        "recorder": [*py, "swarm_nf_ros.ros.recorder", *ros],
-        "world": [*py, "swarm_nf_ros.ros.world_node", *ros],
-        **{f"agent_{i}": [*py, "swarm_nf_ros.ros.agent_node", "--index", str(i), *ros]
-           for i in range(n_agents)},
-    }
 
 
 def stop_processes(procs: Mapping[str, subprocess.Popen[Any]]) -> None:
