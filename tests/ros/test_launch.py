@@ -32,6 +32,7 @@ from swarm_nf_ros.ros.events import (
     RunFinished,
 )
 from swarm_nf_ros.ros.runtime import make_executor, spin_until
+from swarm_nf_ros.ros.testing import poll_until
 from swarm_nf_ros.ros.convert import stamp_ns
 from swarm_nf_ros.ros.topics import (
     CLOCK,
@@ -355,6 +356,76 @@ def test_ctrl_c_stops_every_child_and_keeps_the_data(domain_id, tmp_path):
     assert (tmp_path / "bags" / "interrupted" / "metadata.yaml").is_file()
     for i in range(2):
         assert (out / "learners" / f"agent_{i}.npz").is_file()
+
+
+def _running(pid: int) -> bool:
+    """Process ``pid`` exists and is not a zombie (an orphan's new parent may reap it late)."""
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+    except FileNotFoundError:
+        return False
+
+
+def test_killing_the_launcher_stops_every_child_and_keeps_the_data(domain_id, tmp_path):
+    """SIGKILL leaves the launcher no time to stop its children: each node asked Linux for
+    SIGTERM when its parent ends (its ``--launcher-pid``), and stops on it as on Ctrl-C."""
+    launcher, out = _launch_recorded(domain_id, tmp_path, 500, "orphaned")
+    with _watching(domain_id, launcher) as watch:
+        assert spin_until(watch.executor, lambda: watch.kinds.count("end") >= 2, 60)
+        children = _children(launcher.pid)
+        assert len(children) == 4  # recorder, world, two agents
+        killed_wall = time.time()
+        launcher.kill()
+        launcher.communicate(timeout=10)
+        try:
+            poll_until(lambda: not any(_running(c) for c in children), 60,
+                       "every node to end after the launcher was killed")
+        finally:  # none left behind if they did not
+            for c in filter(_running, children):
+                with contextlib.suppress(ProcessLookupError):
+                    os.kill(c, signal.SIGKILL)
+    for i in range(2):  # saved on the way out
+        assert (out / "learners" / f"agent_{i}.npz").stat().st_mtime >= killed_wall
+    assert main(["bag", "info", str(tmp_path / "bags" / "orphaned")]) == 0
+
+
+_PDEATHSIG_PROBE = """
+import argparse, ctypes, sys
+from swarm_nf_ros.ros import runtime
+
+def report(factory, argv, label, hard_exit=False):
+    signal = ctypes.c_int()
+    ctypes.CDLL("libc.so.6").prctl(2, ctypes.byref(signal))  # PR_GET_PDEATHSIG
+    print(signal.value)
+    return 0
+
+runtime.run_single_node = report
+sys.exit(runtime.node_main(argparse.ArgumentParser(), sys.argv, lambda _a: (None, "probe")))
+"""
+
+
+def test_only_a_node_started_by_a_launcher_ends_with_it():
+    """``--launcher-pid`` (what swarm-nf run passes) sets the parent-death signal; a node
+    started by hand has none and outlives its shell as any program does."""
+    def probe(*flags: str) -> subprocess.CompletedProcess[str]:
+        return subprocess.run([sys.executable, "-c", _PDEATHSIG_PROBE, *flags],
+                              capture_output=True, text=True, timeout=60)
+
+    launched = probe("--launcher-pid", str(os.getpid()))
+    assert (launched.returncode, launched.stdout) == (0, f"{int(signal.SIGTERM)}\n"), launched
+    by_hand = probe()
+    assert (by_hand.returncode, by_hand.stdout) == (0, "0\n"), by_hand
+
+
+def test_a_node_whose_launcher_has_ended_does_not_start():
+    """The launcher died before the node set its parent-death signal: the node's parent is
+    another process than the one it was told, so it exits at once."""
+    gone = subprocess.run(
+        [sys.executable, "-m", "swarm_nf_ros.ros.world_node", "--launcher-pid", "1"],
+        capture_output=True, text=True, timeout=60)
+    assert gone.returncode == 1, gone
+    assert gone.stderr.splitlines() == [
+        "ERROR: world: its launcher (pid 1) has ended; not starting"], gone.stderr
 
 
 @pytest.mark.parametrize(("flags", "error"), [
