@@ -333,12 +333,18 @@ def _launch_recorded(
     return launcher, out
 
 
+def _nodes_after_two_episodes(watch: _Watch, launcher: subprocess.Popen[str]) -> list[int]:
+    """The launcher's children once two episodes have ended: recorder, world, two agents."""
+    assert spin_until(watch.executor, lambda: watch.kinds.count("end") >= 2, 60)
+    children = _children(launcher.pid)
+    assert len(children) == 4
+    return children
+
+
 def test_ctrl_c_stops_every_child_and_keeps_the_data(domain_id, tmp_path):
     launcher, out = _launch_recorded(domain_id, tmp_path, 500, "interrupted")
     with _watching(domain_id, launcher) as watch:
-        assert spin_until(watch.executor, lambda: watch.kinds.count("end") >= 2, 60)
-        children = _children(launcher.pid)
-        assert len(children) == 4  # recorder, world, two agents
+        children = _nodes_after_two_episodes(watch, launcher)
         launcher.send_signal(signal.SIGINT)
         try:
             _, stderr = launcher.communicate(timeout=60)
@@ -371,9 +377,7 @@ def test_killing_the_launcher_stops_every_child_and_keeps_the_data(domain_id, tm
     SIGTERM when its parent ends (its ``--launcher-pid``), and stops on it as on Ctrl-C."""
     launcher, out = _launch_recorded(domain_id, tmp_path, 500, "orphaned")
     with _watching(domain_id, launcher) as watch:
-        assert spin_until(watch.executor, lambda: watch.kinds.count("end") >= 2, 60)
-        children = _children(launcher.pid)
-        assert len(children) == 4  # recorder, world, two agents
+        children = _nodes_after_two_episodes(watch, launcher)
         killed_wall = time.time()
         launcher.kill()
         launcher.communicate(timeout=10)
