@@ -20,8 +20,8 @@ from swarm_nf_ros.ros.launch.options import (
 from swarm_nf_ros.ros.names import FOXGLOVE_BRIDGE_NODE
 
 __all__ = [
-    "ParameterPlan", "node_commands", "parameter_plan", "recorder_params", "remove_old_files",
-    "write_params_file",
+    "LaunchNode", "ParameterPlan", "launch_nodes", "node_commands", "parameter_plan",
+    "recorder_params", "remove_old_files", "write_params_file",
 ]
 
 
@@ -50,6 +50,35 @@ class ParameterPlan:
         for i, agent in enumerate(self.agents):
             doc[f"/agent_{i}/agent_{i}"] = {"ros__parameters": agent}
         return {k: v for k, v in doc.items() if v["ros__parameters"]}
+
+
+@dataclass(frozen=True)
+class LaunchNode:
+    """One node as ``launch/swarm.launch.py`` starts it (launch_ros's ``Node`` arguments)."""
+
+    executable: str
+    """A console script of setup.py, installed under lib/swarm_nf_ros."""
+    name: str
+    namespace: str
+    parameters: dict[str, Any]
+    """The node's parameters: the shared ``/**`` ones and its own, as in the params file."""
+    arguments: tuple[str, ...] = ()
+
+
+def launch_nodes(plan: ParameterPlan) -> list[LaunchNode]:
+    """The run's nodes for ``ros2 launch``, from the same plan as ``swarm-nf run``'s params
+    file: the same names and namespaces, each with the parameters that file gives it."""
+    nodes: list[LaunchNode] = []
+    if plan.recorder is not None:
+        nodes.append(LaunchNode("recorder", "recorder", "/", {**plan.shared, **plan.recorder}))
+    if plan.foxglove is not None:
+        nodes.append(LaunchNode("foxglove_bridge", FOXGLOVE_BRIDGE_NODE, "/",
+                                {**plan.shared, **plan.foxglove}))
+    nodes.append(LaunchNode("world_node", "world", "/", {**plan.shared, **plan.world}))
+    for i, agent in enumerate(plan.agents):
+        nodes.append(LaunchNode("agent_node", f"agent_{i}", f"/agent_{i}",
+                                {**plan.shared, **agent}, ("--index", str(i))))
+    return nodes
 
 
 def recorder_params(opts: LaunchOptions) -> dict[str, Any]:
