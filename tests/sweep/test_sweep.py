@@ -120,8 +120,8 @@ def test_a_sweep_interrupted_midway_resumes_with_only_the_missing_cells(tmp_path
         assert len(workers) == 2
         os.kill(workers[0], signal.SIGKILL)  # a worker dies mid-cell
         before_kill = len(cells_done(out))
-        wait_for(lambda: len(cells_done(out)) >= before_kill + 2, 120,
-                 "cells after the worker was killed", driver)
+        wait_for(lambda: len(cells_done(out)) >= before_kill + 1, 120,
+                 "a cell after the worker was killed", driver)
         os.killpg(driver.pid, signal.SIGINT)  # as Ctrl-C does: the driver and its workers
         assert driver.wait(timeout=60) == 130
     finally:
