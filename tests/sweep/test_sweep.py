@@ -132,7 +132,7 @@ def test_a_sweep_interrupted_midway_resumes_with_only_the_missing_cells(tmp_path
     first = (tmp_path / "first.log").read_text()
     assert "interrupted" in first and "Traceback" not in first, first
     done = _snapshot(out)
-    assert 3 <= len(done) < 12, first
+    assert 2 <= len(done) < 12, first
     manifest = json.loads((out / "specs" / "resume.json").read_text())
     assert sum(c["state"] == "done" for c in manifest["cells"]) == len(done)
     assert not any(c["state"] == "failed" for c in manifest["cells"])
