@@ -78,7 +78,7 @@ variants:
   slow-actor: ["world.max_steps=1000", "learner.beta_w=0.1"]
 control: base
 seeds: {from: 0, count: 6}
-episodes: 150
+episodes: 600
 """
 
 
