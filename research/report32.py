@@ -32,7 +32,6 @@ from pathlib import Path
 from criteria import RunFigures, converge_value, greedy_value, load, summary
 
 from swarm_nf_ros.stats import holm, permutation_p
-from swarm_nf_ros.sweep.criteria import cliffs_delta, ranks
 
 PRESETS = (
     "paper-I-individual", "paper-I-swarm", "paper-II-individual", "paper-II-swarm",
@@ -53,6 +52,28 @@ FIGURES: tuple[tuple[str, Value], ...] = (
     ("trials to converge", converge_value),
     ("greedy in-band fraction", lambda r: r.greedy_in_band or 0.0),
 )
+
+
+def cliffs_delta(a: Sequence[float], b: Sequence[float]) -> float:
+    """P(a > b) - P(a < b) over all pairs: -1 (every a below every b) to +1."""
+    gt = sum(x > y for x in a for y in b)
+    lt = sum(x < y for x in a for y in b)
+    return (gt - lt) / (len(a) * len(b))
+
+
+def ranks(values: Sequence[float]) -> list[float]:
+    """1-based ranks, ties sharing their mean rank."""
+    order = sorted(range(len(values)), key=lambda i: values[i])
+    out = [0.0] * len(values)
+    i = 0
+    while i < len(order):
+        j = i
+        while j + 1 < len(order) and values[order[j + 1]] == values[order[i]]:
+            j += 1
+        for k in range(i, j + 1):
+            out[order[k]] = (i + j) / 2 + 1
+        i = j + 1
+    return out
 
 
 def _p(p: float) -> str:
