@@ -14,7 +14,7 @@ STAMP_TIME := $(shell date +%Y%m%d-%H%M%S)
 $(STAMP): setup.py setup.cfg package.xml pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e '.[ros,test,build,sweep]'
+	$(PY) -m pip install --quiet -e '.[ros,test,build]'
 	touch $(STAMP) $(BUILT)
 
 $(BUILT): $(STAMP) swarm_nf_ros/core/_learner.pyx swarm_nf_ros/world/_physics.pyx

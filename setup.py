@@ -79,8 +79,6 @@ setup(
                  # tests/test_colcon.py builds the package as a ROS user does (colcon-ros:
                  # package.xml and the ament_python build type; colcon-bash: setup.bash)
                  "colcon-core>=0.15", "colcon-ros>=0.5", "colcon-bash>=0.5"],
-        # `swarm-nf sweep`: the cells on Dask distributed (docs/sweeps.md says why not Ray).
-        "sweep": ["distributed>=2024.8"],
         # `make build` recompiles the learner in place with these (no isolated build).
         "build": ["Cython>=3.0,<4", "setuptools>=68"],
     },

@@ -549,10 +549,6 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", metavar="FILE.json", help="the layout to write (default: stdout)")
     p.set_defaults(func=cmd_layout)
 
-    from swarm_nf_ros.sweep.commands import add_sweep_parser
-
-    add_sweep_parser(sub)
-
     p = sub.add_parser("scenarios", help="list the presets")
     p.set_defaults(func=cmd_scenarios)
     return parser
