@@ -492,14 +492,9 @@ class RecorderNode(Node):
         silence = watchdog.expired(time.monotonic(), seen)
         if silence is None:
             return
-        alive = self.guard.publishers(CLOCK) == [WORLD]
+        on_graph = self.guard.publishers(CLOCK) == [WORLD]
         self.on_shutdown()
-        reason = watchdog.reason(silence)
-        if alive:  # its messages stopped reaching this recorder (docs/bags.md: the cut-off)
-            reason = (f"no message from the world for {silence:.1f} s (world_timeout "
-                      f"{watchdog.timeout_s:g} s) while it is still on the graph: the recorder "
-                      "was cut off from it, exiting")
-        reason = f"{reason}; closed {self.writer.folder}"
+        reason = f"{watchdog.reason(silence, on_graph)}; closed {self.writer.folder}"
         self.error = reason if self.error is None else f"{reason}; {self.error}"
 
     def ready_to_exit(self) -> bool:

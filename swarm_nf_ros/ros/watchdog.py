@@ -57,7 +57,10 @@ class WorldWatchdog:
         silence = now - self._last
         return silence if self.timeout_s and silence > self.timeout_s else None
 
-    def reason(self, silence: float) -> str:
-        """The one line a node ends with."""
+    def reason(self, silence: float, on_graph: bool = False) -> str:
+        """The one line a node ends with; ``on_graph``: the world is still in the ROS graph,
+        so its messages stopped reaching this node (docs/bags.md: the cut-off)."""
+        why = ("while it is still on the graph: the recorder was cut off from it" if on_graph
+               else "it is gone")
         return (f"no message from the world for {silence:.1f} s (world_timeout "
-                f"{self.timeout_s:g} s): it is gone, exiting")
+                f"{self.timeout_s:g} s){' ' if on_graph else ': '}{why}, exiting")
